@@ -1,0 +1,36 @@
+"""trctl: terrain-adaptive wheel speed control (Curiosity's TRCTL) for six-wheel rocker-bogie rovers.
+
+The numerical core (pure, vectorised over samples):
+
+- ``RoverGeometry`` — the rover model (paper Table A1), presets and TOML I/O;
+- ``RoverState``, ``DriveCommand`` — inputs;
+- ``contact_angles`` / ``contact_angles_for_velocity`` — Sec. 2.6;
+- ``wheel_rates`` / ``wheel_rates_for_velocity`` — Sec. 2.7;
+- ``planar_rates`` — the double-Ackermann baseline.
+
+Frames and signs: ``docs/conventions.md``.
+"""
+
+from .ackermann import PlanarRates, planar_rates
+from .contact import ContactAngles, contact_angles, contact_angles_for_velocity
+from .geometry import WHEEL_NAMES, RoverGeometry, Wheel
+from .rates import WheelRates, wheel_rates, wheel_rates_for_velocity
+from .state import DriveCommand, RoverState
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ContactAngles",
+    "DriveCommand",
+    "PlanarRates",
+    "RoverGeometry",
+    "RoverState",
+    "WHEEL_NAMES",
+    "Wheel",
+    "WheelRates",
+    "contact_angles",
+    "contact_angles_for_velocity",
+    "planar_rates",
+    "wheel_rates",
+    "wheel_rates_for_velocity",
+]

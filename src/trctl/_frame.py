@@ -1,0 +1,60 @@
+"""Conversion between the user's frame and the internal (paper) frame of a reversed rover (§9).
+
+For ``geom.reversed`` the internal frame is the user's turned 180 deg about z. Every public function of
+the core converts its inputs with ``*_in`` and its outputs with ``*_out``; for other rovers these are
+identities that return their argument unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import REVERSED_WHEELS, RoverGeometry
+from .state import DriveCommand, RoverState
+
+_FLIP_XY = np.array([-1.0, -1.0, 1.0])
+
+
+def state_in(geom: RoverGeometry, s: RoverState) -> RoverState:
+    if not geom.reversed:
+        return s
+    return RoverState(
+        omega=s.omega * _FLIP_XY,
+        beta=s.beta,
+        beta_dot=s.beta_dot,
+        rho=-s.rho[:, ::-1],
+        rho_dot=-s.rho_dot[:, ::-1],
+        psi=s.psi[:, REVERSED_WHEELS],
+    )
+
+
+def cmd_in(geom: RoverGeometry, c: DriveCommand) -> DriveCommand:
+    return c.reversed_frame() if geom.reversed else c
+
+
+def vector_in(geom: RoverGeometry, v: np.ndarray) -> np.ndarray:
+    """A body-frame vector (…, 3) such as v_body; the transform is its own inverse."""
+    return v * _FLIP_XY if geom.reversed else v
+
+
+vector_out = vector_in
+
+
+def wheels_in(geom: RoverGeometry, a: np.ndarray, *, odd: bool) -> np.ndarray:
+    """A per-wheel array (…, 6); ``odd`` quantities change sign with the frame (eta, theta_dot)."""
+    if not geom.reversed:
+        return a
+    a = a[..., REVERSED_WHEELS]
+    return -a if odd else a
+
+
+wheels_out = wheels_in
+
+
+def scalar_x(geom: RoverGeometry, x: np.ndarray | float) -> np.ndarray | float:
+    """A scalar along body x or y (xdot, ydot): sign flips for a reversed rover."""
+    return -x if geom.reversed else x
+
+
+def wheel_index_out(geom: RoverGeometry, k: np.ndarray) -> np.ndarray:
+    return REVERSED_WHEELS[k] if geom.reversed else k

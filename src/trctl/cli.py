@@ -1,0 +1,120 @@
+"""Command-line interface: ``trctl VERB ...``.
+
+Each verb lives in the module that owns its work and is registered here by name, so ``trctl --help``
+stays fast (verbs import their dependencies only when run).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+
+import click
+import numpy as np
+
+#: verb -> "module:function" of a click command, imported on first use.
+_COMMANDS: dict[str, str] = {}
+
+
+class _LazyGroup(click.Group):
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted([*super().list_commands(ctx), *_COMMANDS])
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name in _COMMANDS:
+            mod, _, attr = _COMMANDS[name].partition(":")
+            return getattr(importlib.import_module(mod), attr)
+        return super().get_command(ctx, name)
+
+
+@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="trctl")
+def main() -> None:
+    """trctl: terrain-adaptive wheel speed control for rocker-bogie rovers (Curiosity's TRCTL)."""
+
+
+def _geometry(preset: str, geometry_file: str | None):
+    from .geometry import RoverGeometry
+
+    try:
+        return RoverGeometry.load(geometry_file) if geometry_file else RoverGeometry.preset(preset)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+
+
+geometry_options = [
+    click.option("--rover", "preset", default="curiosity", show_default=True,
+                 type=click.Choice(["curiosity", "perseverance", "osr"]), help="Geometry preset."),
+    click.option("--geometry", "geometry_file", type=click.Path(dir_okay=False),
+                 help="Geometry TOML file (overrides --rover)."),
+]  # fmt: skip
+
+
+def with_geometry(f):
+    for opt in reversed(geometry_options):
+        f = opt(f)
+    return f
+
+
+def _lf_climb_state(g, p, slope_deg: float):
+    """A kinematically consistent state on flat ground with LF starting up a rock face: solve the
+    attitude and suspension rates that lift LF's centre at v tan(slope) and keep the others level."""
+    from . import RoverState
+    from ._frame import state_in
+    from .kinematics import chain, known_motion
+
+    basis = np.eye(6)  # unknowns (zdot, omega_x, omega_y, beta_dot, rho1_dot, rho2_dot), user frame
+    z0 = np.zeros(6)
+    st = RoverState(
+        omega=basis[:, [1, 2]] @ np.array([[1, 0, 0], [0, 1, 0]]),
+        beta=z0,
+        beta_dot=basis[:, 3],
+        rho=np.zeros((6, 2)),
+        rho_dot=basis[:, 4:6],
+        psi=p.psi,
+    )
+    si = state_in(g, st)
+    ch = chain(g, si.beta, si.rho)
+    m = known_motion(ch, si.omega[:, 0], si.omega[:, 1], si.beta_dot, si.rho_dot)
+    J = m.Vz.T.copy()  # (wheel, unknown): vertical velocity of each wheel centre
+    J[:, 0] += 1.0  # zdot moves every wheel centre alike
+    if g.reversed:  # wheel order of the rows is internal; the user's LF is internal wheel 6
+        J = J[::-1]
+    vz = np.zeros(6)
+    vz[0] = -abs(p.theta_dot[0]) * g.R_w * math.tan(math.radians(slope_deg))  # z down: up is -
+    u = np.linalg.solve(J, vz)
+    return RoverState(omega=[u[1], u[2], p.omega_z], beta=0.0, beta_dot=u[3],
+                      rho=[0.0, 0.0], rho_dot=u[4:6], psi=p.psi)  # fmt: skip
+
+
+@main.command()
+@with_geometry
+@click.option("--radius", default=math.inf, show_default=True, type=float,
+              help="Signed turn radius, m (inf straight).")  # fmt: skip
+def demo(preset: str, geometry_file: str | None, radius: float) -> None:
+    """Canned example: the left-front wheel climbs a rock; contact angles and TRCTL vs planar rates."""
+    from . import DriveCommand, contact_angles, planar_rates, wheel_rates
+    from .geometry import WHEEL_NAMES
+
+    g = _geometry(preset, geometry_file)
+    cmd = DriveCommand(radius, 1)
+    p = planar_rates(g, cmd)
+    st = _lf_climb_state(g, p, slope_deg=30.0)
+    ca = contact_angles(g, st, cmd)
+    w = wheel_rates(g, st, ca.eta, cmd)
+    click.echo(f"rover {g.name}: R_w {g.R_w} m, cap {g.theta_dot_max} rad/s, radius {radius} m")
+    click.echo("LF climbing a 30 deg rock face, the other five wheels on flat ground; per wheel:")
+    click.echo(f"{'wheel':>5} {'eta [deg]':>10} {'TRCTL [rad/s]':>14} {'planar [rad/s]':>15}")
+    for i, n in enumerate(WHEEL_NAMES):
+        click.echo(
+            f"{n:>5} {math.degrees(ca.eta[0, i]):10.2f} {w.theta_dot[0, i]:14.4f} {p.theta_dot[i]:15.4f}"
+        )
+    lim = WHEEL_NAMES[int(w.limiting_wheel[0])]
+    ratio = np.median(np.sort(np.abs(w.theta_dot[0] / p.theta_dot))[1:])
+    click.echo(f"limiting wheel {lim}; body xdot {w.xdot[0]:.4f} m/s (planar {p.xdot:.4f});"
+               f" speed ratio {ratio:.3f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    sys.exit(main())

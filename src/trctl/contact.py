@@ -1,0 +1,142 @@
+"""Contact-angle estimation (paper Sec. 2.6, eqs 10-40).
+
+The wheel-centre velocity is composed down the rigid-body chain (eqs 16-24) from the body velocity of
+O and the measured attitude and suspension rates, expressed in the wheel frame (eqs 34-39), and the
+contact angle read from it (eq 40, conventions §7). The real algorithm uses the flat-ground
+approximation of the body velocity (eqs 10-15); the verification entry point takes the true one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _frame
+from .ackermann import _planar_internal
+from .geometry import RoverGeometry
+from .kinematics import ON_BOGIE, SIDE, chain, contact_axes, known_motion, wheel_velocity
+from .state import DriveCommand, RoverState
+
+__all__ = ["ContactAngles", "contact_angles", "contact_angles_for_velocity", "input_valid"]
+
+#: Below this fraction of R_w * theta_dot_max the wheel-frame speed gives no usable direction.
+MIN_SPEED_FRACTION = 1e-3
+_PSI_MAX = math.pi / 2 - 1e-3
+
+
+@dataclass(frozen=True)
+class ContactAngles:
+    """``eta`` (N, 6) contact angles, rad (conventions §7); ``failed`` (N, 6) True where the angle
+    could not be estimated (bad input, or a wheel-frame speed too small to give a direction) and
+    ``eta`` holds the caller's fallback value instead."""
+
+    eta: np.ndarray
+    failed: np.ndarray
+
+
+def input_valid(geom: RoverGeometry, s: RoverState) -> np.ndarray:
+    """``(N, 6)``: True where every input that wheel's kinematics uses is finite and in range.
+
+    A wheel depends on omega, beta, beta_dot, its side's rho and rho_dot, and its own psi. Angles
+    beyond ``geom.beta_limit`` / ``geom.rho_limit`` or |psi| >= pi/2 are not physical and are rejected.
+    """
+    common = np.isfinite(s.omega).all(axis=1) & np.isfinite(s.beta) & np.isfinite(s.beta_dot)
+    with np.errstate(invalid="ignore"):
+        common &= np.abs(s.beta) <= geom.beta_limit
+        side = np.isfinite(s.rho_dot) & np.isfinite(s.rho) & (np.abs(s.rho) <= geom.rho_limit)
+        psi_ok = np.isfinite(s.psi) & (np.abs(s.psi) < _PSI_MAX)
+    side_of_wheel = np.where(SIDE > 0, 0, 1)
+    per_wheel = np.where(ON_BOGIE, side[:, side_of_wheel], True)
+    return common[:, None] & per_wheel & psi_ok
+
+
+def sanitized(s: RoverState) -> RoverState:
+    """The state with every non-finite entry replaced by 0, so arithmetic on it raises no warnings;
+    the samples it touched must be masked by ``input_valid``."""
+    return RoverState(
+        **{k: np.nan_to_num(getattr(s, k), nan=0.0, posinf=0.0, neginf=0.0) for k in
+           ("omega", "beta", "beta_dot", "rho", "rho_dot", "psi")}
+    )  # fmt: skip
+
+
+def _contact_internal(
+    geom: RoverGeometry, s: RoverState, v_body: np.ndarray, fallback: np.ndarray, min_speed: float
+) -> ContactAngles:
+    ok = input_valid(geom, s)
+    s0 = sanitized(s)
+    ch = chain(geom, s0.beta, s0.rho)
+    m = known_motion(ch, s0.omega[:, 0], s0.omega[:, 1], s0.beta_dot, s0.rho_dot)
+    v = np.nan_to_num(v_body, nan=0.0, posinf=0.0, neginf=0.0)
+    ok &= np.isfinite(v_body).all(axis=1)[:, None]
+    Vx, Vy, Vz = wheel_velocity(ch, m, v, s0.omega[:, 2])
+    ax = contact_axes(ch, s0.psi, None)  # wheel frame (eqs 34-39)
+    vx = ax.ex[0] * Vx + ax.ex[1] * Vy + ax.ex[2] * Vz
+    vz = ax.ez[0] * Vx + ax.ez[1] * Vy + ax.ez[2] * Vz
+    ok &= np.abs(vx) >= min_speed
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eta = -np.arctan(vz / vx)  # eq 40: arctan of the ratio keeps eta in (-pi/2, pi/2) reversing
+    failed = ~ok
+    return ContactAngles(np.where(failed, fallback, eta), failed)
+
+
+def _fallback_internal(geom: RoverGeometry, fallback: np.ndarray | float, n: int) -> np.ndarray:
+    f = np.broadcast_to(np.asarray(fallback, dtype=float), (n, 6))
+    f = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)
+    return _frame.wheels_in(geom, f, odd=True)
+
+
+def _out(geom: RoverGeometry, c: ContactAngles) -> ContactAngles:
+    if not geom.reversed:
+        return c
+    return ContactAngles(
+        _frame.wheels_out(geom, c.eta, odd=True), _frame.wheels_out(geom, c.failed, odd=False)
+    )
+
+
+def contact_angles(
+    geom: RoverGeometry,
+    state: RoverState,
+    cmd: DriveCommand,
+    *,
+    fallback: np.ndarray | float = 0.0,
+    min_speed: float | None = None,
+) -> ContactAngles:
+    """Estimate each wheel's contact angle with the flat-ground velocity approximation (Sec. 2.6).
+
+    The velocity of O is taken as ``(xdot_0, 0, 0)`` (eq 10): ``dir R_w theta_dot_max`` straight
+    (eq 11), scaled by |r| over the farthest wheel's distance from the ICR on arcs (eqs 12-15), 0 for
+    a turn in place; attitude and suspension rates are the measured ones (eqs 16-24). Wheels whose
+    inputs are bad or whose wheel-frame speed is below ``min_speed`` (default 1e-3 R_w theta_dot_max)
+    are flagged in ``failed`` and given ``fallback`` (scalar, (6,) or (N, 6); the controller passes the
+    last good estimate).
+    """
+    s = _frame.state_in(geom, state)
+    xdot0 = _planar_internal(geom, _frame.cmd_in(geom, cmd)).xdot
+    v = np.zeros((s.n, 3))
+    v[:, 0] = xdot0
+    ms = MIN_SPEED_FRACTION * geom.R_w * cmd.cap(geom.theta_dot_max) if min_speed is None else min_speed
+    res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), ms)
+    return _out(geom, res)
+
+
+def contact_angles_for_velocity(
+    geom: RoverGeometry,
+    state: RoverState,
+    v_body: np.ndarray,
+    *,
+    fallback: np.ndarray | float = 0.0,
+    min_speed: float = 1e-9,
+) -> ContactAngles:
+    """Contact angles for a *given* body velocity of O, ``v_body`` (N, 3) or (3,), m/s (Sec. 2.8).
+
+    This is the verification entry point: fed a simulator's true body velocity it must reproduce the
+    geometric no-slip contact angles. omega (including omega_z) and the suspension rates come from
+    ``state``.
+    """
+    s = _frame.state_in(geom, state)
+    v = np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3))
+    v = _frame.vector_in(geom, v)
+    res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), min_speed)
+    return _out(geom, res)

@@ -1,0 +1,244 @@
+"""Idealised no-slip wheel-rate commands (paper Sec. 2.7, Appendices B and C).
+
+Step (1): for each wheel i, put it at the cap (``theta_dot_i = sigma_i theta_dot_max``) and solve its
+own x-row and z-row (``kinematics.rows``) for the body motion: (xdot, zdot) straight (omega_z = 0,
+eq 76), (omega_z, zdot) with xdot = r omega_z on arcs (eq 77). The 2x2 determinant is cos(psi_i)
+straight and vanishes on arcs only when the ICR lies on the wheel, so nothing divides by a_i2 (the
+paper's c_i, d_i, e_i route gives the same numbers otherwise). Step (2): all six rates from that motion.
+
+The paper picks the candidate with the smallest |xdot| (|omega_z| on arcs). With the flat-ground
+contact angles the six z-rows are not mutually consistent, so at that motion another wheel can exceed
+the cap (about 1.18x on LR during a steep LF climb). The paper is silent; trctl decides (documented in
+``docs/user-guide.md``):
+
+1. candidates that would reverse their wheel (wrong sign) or are singular are skipped;
+2. among the rest, the slowest candidate whose six rates all stay within the cap is taken — it is a
+   consistent body motion with its wheel exactly at the cap;
+3. if no candidate stays within the cap, the slowest one is taken and all six rates are scaled
+   uniformly so the fastest wheel is at the cap (``scaled``); ratios between wheels are kept;
+4. if no candidate is valid, or an input is bad, the sample falls back to the planar rates
+   (``fallback``) and the wheels concerned are flagged in ``failed``.
+
+A rate that leaves ``wheel_rates`` is always finite and within the cap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _frame
+from .ackermann import _planar_internal
+from .contact import input_valid, sanitized
+from .geometry import RoverGeometry
+from .kinematics import Rows, chain, known_motion, rows
+from .state import DriveCommand, RoverState
+
+__all__ = ["WheelRates", "wheel_rates", "wheel_rates_for_velocity"]
+
+_CHUNK = 8192  # samples per block: keeps the (block, 6) temporaries in cache
+_SINGULAR = 1e-9
+_CAP_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class WheelRates:
+    """Wheel-rate commands and the body motion behind them.
+
+    - ``theta_dot`` (N, 6): drive-motor rates, rad/s (conventions §8), |theta_dot| <= cap.
+    - ``xdot``, ``zdot``, ``omega_z`` (N,): body motion of O that the rates realise.
+    - ``limiting_wheel`` (N,): index of the wheel at the cap.
+    - ``failed`` (N, 6): the wheel's rate could not be computed from its inputs.
+    - ``fallback`` (N,): the sample uses the planar rates (turn in place, bad input, no candidate).
+    - ``scaled`` (N,): no consistent candidate stayed within the cap; rates were scaled (rule 3).
+    """
+
+    theta_dot: np.ndarray
+    xdot: np.ndarray
+    zdot: np.ndarray
+    omega_z: np.ndarray
+    limiting_wheel: np.ndarray
+    failed: np.ndarray
+    fallback: np.ndarray
+    scaled: np.ndarray
+
+
+def _rows_for(geom: RoverGeometry, s: RoverState, eta: np.ndarray) -> Rows:
+    ch = chain(geom, s.beta, s.rho)
+    m = known_motion(ch, s.omega[:, 0], s.omega[:, 1], s.beta_dot, s.rho_dot)
+    return rows(geom, ch, m, s.psi, eta)
+
+
+def _solve_candidates(
+    R: Rows, cmd: DriveCommand, sigma: np.ndarray, cap: float, Rw: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step (1) for every wheel: xdot, zdot, omega_z (N, 6) with wheel i at sigma_i cap; validity."""
+    rhs1 = Rw * sigma * cap - R.q
+    rhs2 = -R.c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if cmd.is_straight:
+            det = R.P * R.a2 - R.Q * R.a1
+            xdot = (rhs1 * R.a2 - R.Q * rhs2) / det
+            zdot = (R.P * rhs2 - R.a1 * rhs1) / det
+            wz = np.zeros_like(xdot)
+            key, want = xdot, cmd.direction
+            scale = 1.0
+        else:
+            r = cmd.radius
+            u = R.P * r + R.S
+            v = R.a1 * r + R.a3
+            det = u * R.a2 - R.Q * v
+            wz = (rhs1 * R.a2 - R.Q * rhs2) / det
+            zdot = (u * rhs2 - v * rhs1) / det
+            xdot = r * wz
+            key, want = wz, cmd.direction * math.copysign(1.0, r)
+            scale = max(1.0, abs(r))
+    valid = (np.abs(det) > _SINGULAR * scale) & (np.sign(key) == want) & np.isfinite(key)
+    valid &= np.isfinite(zdot) & (sigma != 0)
+    return xdot, zdot, wz, valid
+
+
+def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+    n = s.n
+    cap = cmd.cap(geom.theta_dot_max)
+    Rw = geom.R_w
+    planar = _planar_internal(geom, cmd)
+    ok_in = input_valid(geom, s)
+    eta_bad = ~np.isfinite(eta) | (np.abs(np.nan_to_num(eta)) >= math.pi / 2)
+    eta0 = np.where(eta_bad, 0.0, eta)
+    R = _rows_for(geom, sanitized(s), eta0)
+    sigma = np.broadcast_to(np.sign(planar.theta_dot), (n, 6))
+    xk, zk, wk, valid = _solve_candidates(R, cmd, sigma, cap, Rw)
+    key = np.abs(wk if not cmd.is_straight else xk)
+    rows_n = np.arange(n)
+
+    # Paper's choice among valid candidates (rule 2 checks it first, it is almost always feasible).
+    k = np.argmin(np.where(valid, key, np.inf), axis=1)
+    any_valid = valid.any(axis=1)
+    xd, zd, wz = xk[rows_n, k], zk[rows_n, k], wk[rows_n, k]
+    td = R.rate_times_rw(xd[:, None], 0.0, zd[:, None], wz[:, None]) / Rw
+    over = any_valid & (np.abs(td).max(axis=1) > cap * (1 + _CAP_TOL))
+    if over.any():  # rule 2: look at the other candidates of those samples only
+        i = np.flatnonzero(over)
+        Ri = [getattr(R, f)[i] for f in ("P", "Q", "S", "q")]
+        all_td = (
+            Ri[0][:, None, :] * xk[i][:, :, None]
+            + Ri[1][:, None, :] * zk[i][:, :, None]
+            + Ri[2][:, None, :] * wk[i][:, :, None]
+            + Ri[3][:, None, :]
+        ) / Rw  # (n_over, candidate, wheel)
+        feasible = valid[i] & (np.abs(all_td).max(axis=2) <= cap * (1 + _CAP_TOL))
+        has = feasible.any(axis=1)
+        kf = np.argmin(np.where(feasible, key[i], np.inf), axis=1)
+        j = i[has]
+        k[j] = kf[has]
+        xd[j], zd[j], wz[j] = xk[j, k[j]], zk[j, k[j]], wk[j, k[j]]
+        td[j] = all_td[has, kf[has]]
+        over[j] = False
+    scaled = over.copy()
+    if scaled.any():  # rule 3
+        f = cap / np.abs(td[scaled]).max(axis=1)
+        td[scaled] *= f[:, None]
+        xd[scaled] *= f
+        zd[scaled] *= f
+        wz[scaled] *= f
+        k[scaled] = np.argmax(np.abs(td[scaled]), axis=1)
+
+    fallback = ~ok_in.all(axis=1) | ~any_valid | ~np.isfinite(td).all(axis=1)
+    failed = ~ok_in | eta_bad | (~any_valid)[:, None]
+    if fallback.any():  # rule 4
+        td[fallback] = planar.theta_dot
+        xd[fallback] = planar.xdot
+        zd[fallback] = 0.0
+        wz[fallback] = planar.omega_z
+        k[fallback] = int(np.argmax(np.abs(planar.theta_dot)))
+        scaled &= ~fallback
+    np.clip(td, -cap, cap, out=td)
+    return WheelRates(td, xd, zd, wz, k, failed, fallback, scaled)
+
+
+def _turn_in_place(geom: RoverGeometry, n: int, cmd: DriveCommand) -> WheelRates:
+    p = _planar_internal(geom, cmd)
+    return WheelRates(
+        theta_dot=np.tile(p.theta_dot, (n, 1)),
+        xdot=np.full(n, p.xdot),
+        zdot=np.zeros(n),
+        omega_z=np.full(n, p.omega_z),
+        limiting_wheel=np.full(n, int(np.argmax(np.abs(p.theta_dot)))),
+        failed=np.zeros((n, 6), dtype=bool),
+        fallback=np.ones(n, dtype=bool),
+        scaled=np.zeros(n, dtype=bool),
+    )
+
+
+def _out(geom: RoverGeometry, w: WheelRates) -> WheelRates:
+    if not geom.reversed:
+        return w
+    return WheelRates(
+        theta_dot=_frame.wheels_out(geom, w.theta_dot, odd=True),
+        xdot=-w.xdot,
+        zdot=w.zdot,
+        omega_z=w.omega_z,
+        limiting_wheel=_frame.wheel_index_out(geom, w.limiting_wheel),
+        failed=_frame.wheels_out(geom, w.failed, odd=False),
+        fallback=w.fallback,
+        scaled=w.scaled,
+    )
+
+
+def _concat(parts: list[WheelRates]) -> WheelRates:
+    if len(parts) == 1:
+        return parts[0]
+    return WheelRates(
+        *(np.concatenate([getattr(p, f) for p in parts]) for f in WheelRates.__dataclass_fields__)
+    )
+
+
+def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+    """TRCTL wheel-rate commands, the fastest wheel at the cap (Sec. 2.7 steps 1 and 2).
+
+    ``eta`` (N, 6) or (6,) are the contact angles (from ``contact_angles``). A turn in place always
+    uses the planar rates (Sec. 6). See the module docstring for the cap and fallback rules.
+    """
+    s = _frame.state_in(geom, state)
+    c = _frame.cmd_in(geom, cmd)
+    e = _frame.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
+    if c.is_turn_in_place:
+        return _out(geom, _turn_in_place(geom, s.n, c))
+    parts = [
+        _rates_block(geom, s.take(slice(a, a + _CHUNK)), e[a : a + _CHUNK], c) for a in range(0, s.n, _CHUNK)
+    ]
+    return _out(geom, _concat(parts))
+
+
+def wheel_rates_for_velocity(
+    geom: RoverGeometry, state: RoverState, eta: np.ndarray, v_body: np.ndarray
+) -> WheelRates:
+    """All six no-slip rates for a *given* body velocity ``v_body`` (N, 3) (ydot included) and the
+    state's omega_z (Sec. 2.8 verification entry point).
+
+    No cap is applied: these are the ideal rates of a known motion, compared against a simulator.
+    ``failed`` marks wheels with bad inputs (their rate is NaN); ``limiting_wheel`` is the fastest.
+    """
+    s = _frame.state_in(geom, state)
+    e = _frame.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
+    v = _frame.vector_in(geom, np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3)))
+    ok = input_valid(geom, s) & np.isfinite(e) & np.isfinite(v).all(axis=1)[:, None]
+    R = _rows_for(geom, sanitized(s), np.nan_to_num(e))
+    wz = s.omega[:, 2]
+    td = R.rate_times_rw(v[:, 0:1], v[:, 1:2], v[:, 2:3], wz[:, None]) / geom.R_w
+    td = np.where(ok, td, np.nan)
+    n = s.n
+    out = WheelRates(
+        theta_dot=td,
+        xdot=v[:, 0].copy(),
+        zdot=v[:, 2].copy(),
+        omega_z=wz.copy(),
+        limiting_wheel=np.argmax(np.abs(np.nan_to_num(td)), axis=1),
+        failed=~ok,
+        fallback=np.zeros(n, dtype=bool),
+        scaled=np.zeros(n, dtype=bool),
+    )
+    return _out(geom, out)
