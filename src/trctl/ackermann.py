@@ -50,7 +50,7 @@ def _planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     along = np.where(lateral != 0.0, np.sign(lateral), 1.0)
     w_mag = geom.R_w * cap / dist.max()
     omega_z = (cmd.direction if cmd.is_turn_in_place else cmd.direction * math.copysign(1.0, r)) * w_mag
-    td = omega_z * along * dist / geom.R_w
+    td = np.clip(omega_z * along * dist / geom.R_w, -cap, cap)  # rounding must not cross the cap
     return PlanarRates(psi, td, r * omega_z, omega_z)
 
 
