@@ -14,7 +14,9 @@ import click
 import numpy as np
 
 #: verb -> "module:function" of a click command, imported on first use.
-_COMMANDS: dict[str, str] = {}
+_COMMANDS: dict[str, str] = {
+    "info": "trctl.analysis.summary:info",
+}
 
 
 class _LazyGroup(click.Group):
