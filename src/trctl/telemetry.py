@@ -303,7 +303,7 @@ def speed_ratio(theta_dot_cmd: np.ndarray, theta_dot_planar: np.ndarray) -> np.n
         raise ValueError(f"speed_ratio: expected two (N, 6) arrays, got {c.shape} and {p.shape}")
     c2, p2 = c.reshape(-1, 6), p.reshape(-1, 6)
     zero = p2 == 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):  # over/underflow of extreme ratios is harmless: inf or 0
         r = np.where(zero, np.where(c2 == 0.0, 1.0, np.inf), c2 / np.where(zero, 1.0, p2))
     key = np.where(zero, -1.0, c2)  # a zero-planar wheel sorts first, so it is the one dropped
     order = np.argsort(key, axis=1, kind="stable")
