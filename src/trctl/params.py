@@ -1,0 +1,256 @@
+"""Controller parameters: a validated TOML schema with documented defaults (paper Sec. 3, 4.1, 6).
+
+A parameter file has up to three tables, every key optional (a missing key keeps its default)::
+
+    [controller]
+    trctl_enabled = true          # false: planar (double-Ackermann) driving, f_trctl_active false
+    algorithm = "adaptive"        # "adaptive" | "planar" (forced planar, f_trctl_algorithm 1)
+    control_mode = "rate"         # "rate" | "pos" (rates integrated into wheel position targets)
+    telem_mode = "world"          # "world" | "rover": which attitude-rate triple telemetry carries
+    icr_middle_threshold = 0.5    # m, planar while the ICR is closer than this to a middle wheel (Sec. 3)
+    min_arc_length = 0.10         # m, arcs shorter than this are driven planar (Sec. 6)
+    rate_filter_tau = 0.25        # s, low-pass time constant of the suspension rates from angles
+    max_dt = 1.0                  # s, a gap longer than this resets the rate estimate (flagged)
+    max_attitude_rate = 2.0       # rad/s, |omega| beyond this is implausible: input fault, planar
+    max_suspension_rate = 2.0     # rad/s, the same for |beta_dot|, |rho_dot|
+
+    [wheelie]                     # Sec. 3 and 6; see trctl.wheelie
+    enabled = true
+    angle_threshold = 0.0873      # rad (5 deg), |rho| onset threshold
+    rate_threshold = 0.0175       # rad/s (1 deg/s), |rho_dot| onset threshold, in the lifting sense
+    current_threshold = 0.15      # A, the lifted wheel's |current| must be below this
+    release_angle = 0.0524        # rad (3 deg), the detection holds while |rho| stays above this
+    gain_angle = 2.0              # correction, fraction of the cap per rad of rho
+    gain_rate = 4.0               # correction, fraction of the cap per rad/s of rho_dot
+    max_correction = 0.5          # largest correction, fraction of the cap
+
+    [timeout]                     # Sec. 6 (Sol 1786)
+    enabled = true
+    expected_speed_ratio = 0.9    # the flight average was 0.899 (Sec. 4.3)
+    margin = 1.3                  # multiplies the expected duration
+    pad = 2.0                     # s, added to every step's timeout
+
+The flight values of the wheelie and timeout parameters are not published; these defaults are chosen
+conservatively (the detector errs towards suppressing, paper Sec. 6) and the currents are Curiosity-like
+(the flight average drive current was about 0.35 A, Table 4). Tune them per rover.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from enum import IntEnum
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "Algorithm",
+    "ControlMode",
+    "ControllerParams",
+    "TelemMode",
+    "TimeoutParams",
+    "WheelieParams",
+]
+
+
+class Algorithm(IntEnum):
+    """``f_trctl_algorithm`` (paper Table 1)."""
+
+    ADAPTIVE = 0
+    PLANAR = 1
+
+
+class ControlMode(IntEnum):
+    """``f_trctl_control_mode`` (paper Table 1)."""
+
+    RATE = 0
+    POS = 1
+
+
+class TelemMode(IntEnum):
+    """``f_trctl_telem_mode`` (paper Table 1): attitude rates in the local-level (WORLD) or body
+    (ROVER) frame."""
+
+    WORLD = 0
+    ROVER = 1
+
+
+def _check_number(source: str, name: str, v: Any, *, lo: float, hi: float = math.inf, lo_open=False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValueError(f"{source}: {name} must be a finite number, got {v!r}")
+    v = float(v)
+    if v < lo or (lo_open and v == lo) or v > hi:
+        rng = f"{'(' if lo_open else '['}{lo}, {hi}]"
+        raise ValueError(f"{source}: {name} must lie in {rng}, got {v!r}")
+    return v
+
+
+def _check_bool(source: str, name: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise ValueError(f"{source}: {name} must be true or false, got {v!r}")
+    return v
+
+
+def _check_enum(source: str, name: str, v: Any, enum: type[IntEnum]) -> IntEnum:
+    if isinstance(v, enum):
+        return v
+    choices = [m.name.lower() for m in enum]
+    if not isinstance(v, str) or v.strip().lower() not in choices:
+        raise ValueError(f"{source}: {name} must be one of {choices}, got {v!r}")
+    return enum[v.strip().upper()]
+
+
+# name -> (kind, lower bound, lower bound open, upper bound); kinds: "bool", "num", or an IntEnum
+_Spec = tuple[Any, float, bool, float]
+
+
+def _validate(cls: type, data: dict[str, Any], source: str, spec: dict[str, _Spec]) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: must be a table, got {type(data).__name__}")
+    unknown = sorted(set(data) - set(spec))
+    if unknown:
+        raise ValueError(f"{source}: unknown key(s) {unknown}; known keys are {sorted(spec)}")
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        kind, lo, lo_open, hi = spec[k]
+        if kind == "bool":
+            out[k] = _check_bool(source, k, v)
+        elif kind == "num":
+            out[k] = _check_number(source, k, v, lo=lo, hi=hi, lo_open=lo_open)
+        else:
+            out[k] = _check_enum(source, k, v, kind)
+    return out
+
+
+@dataclass(frozen=True)
+class WheelieParams:
+    """Wheelie detection and suppression (paper Sec. 3, 6; ``trctl.wheelie``). Units: rad, rad/s, A;
+    gains and ``max_correction`` are fractions of the wheel-rate cap."""
+
+    enabled: bool = True
+    angle_threshold: float = math.radians(5.0)
+    rate_threshold: float = math.radians(1.0)
+    current_threshold: float = 0.15
+    release_angle: float = math.radians(3.0)
+    gain_angle: float = 2.0
+    gain_rate: float = 4.0
+    max_correction: float = 0.5
+
+    _SPEC = {
+        "enabled": ("bool", 0, False, 0),
+        "angle_threshold": ("num", 0.0, True, math.pi / 2),
+        "rate_threshold": ("num", 0.0, False, math.inf),
+        "current_threshold": ("num", 0.0, True, math.inf),
+        "release_angle": ("num", 0.0, False, math.pi / 2),
+        "gain_angle": ("num", 0.0, False, math.inf),
+        "gain_rate": ("num", 0.0, False, math.inf),
+        "max_correction": ("num", 0.0, False, 1.0),
+    }
+
+    def __post_init__(self) -> None:
+        v = _validate(type(self), asdict(self), "wheelie", self._SPEC)
+        if v["release_angle"] > v["angle_threshold"]:
+            raise ValueError("wheelie: release_angle must not exceed angle_threshold (it is the hysteresis)")
+
+
+@dataclass(frozen=True)
+class TimeoutParams:
+    """Drive-step timeout (paper Sec. 6): ``margin * length / (planar speed * expected_speed_ratio)
+    + pad`` seconds (``trctl.controller.step_timeout``)."""
+
+    enabled: bool = True
+    expected_speed_ratio: float = 0.9
+    margin: float = 1.3
+    pad: float = 2.0
+
+    _SPEC = {
+        "enabled": ("bool", 0, False, 0),
+        "expected_speed_ratio": ("num", 0.0, True, 1.0),
+        "margin": ("num", 1.0, False, math.inf),
+        "pad": ("num", 0.0, False, math.inf),
+    }
+
+    def __post_init__(self) -> None:
+        _validate(type(self), asdict(self), "timeout", self._SPEC)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """All parameters of ``trctl.Controller`` (module docstring for the TOML layout and defaults)."""
+
+    trctl_enabled: bool = True
+    algorithm: Algorithm = Algorithm.ADAPTIVE
+    control_mode: ControlMode = ControlMode.RATE
+    telem_mode: TelemMode = TelemMode.WORLD
+    icr_middle_threshold: float = 0.5
+    min_arc_length: float = 0.10
+    rate_filter_tau: float = 0.25
+    max_dt: float = 1.0
+    max_attitude_rate: float = 2.0
+    max_suspension_rate: float = 2.0
+    wheelie: WheelieParams = field(default_factory=WheelieParams)
+    timeout: TimeoutParams = field(default_factory=TimeoutParams)
+
+    _SPEC = {
+        "trctl_enabled": ("bool", 0, False, 0),
+        "algorithm": (Algorithm, 0, False, 0),
+        "control_mode": (ControlMode, 0, False, 0),
+        "telem_mode": (TelemMode, 0, False, 0),
+        "icr_middle_threshold": ("num", 0.0, False, math.inf),
+        "min_arc_length": ("num", 0.0, False, math.inf),
+        "rate_filter_tau": ("num", 0.0, False, math.inf),
+        "max_dt": ("num", 0.0, True, math.inf),
+        "max_attitude_rate": ("num", 0.0, True, math.inf),
+        "max_suspension_rate": ("num", 0.0, True, math.inf),
+    }
+
+    def __post_init__(self) -> None:
+        own = {f.name: getattr(self, f.name) for f in fields(self) if f.name in self._SPEC}
+        for k, v in _validate(type(self), own, "controller", self._SPEC).items():
+            object.__setattr__(self, k, v)
+        if not isinstance(self.wheelie, WheelieParams) or not isinstance(self.timeout, TimeoutParams):
+            raise ValueError("controller: wheelie and timeout must be WheelieParams and TimeoutParams")
+
+    # ------------------------------------------------------------------ TOML
+    def to_dict(self) -> dict[str, Any]:
+        """The three TOML tables, enums as lower-case names."""
+        c = {k: getattr(self, k) for k in self._SPEC}
+        for k, v in c.items():
+            if isinstance(v, IntEnum):
+                c[k] = v.name.lower()
+        return {"controller": c, "wheelie": asdict(self.wheelie), "timeout": asdict(self.timeout)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "parameters") -> ControllerParams:
+        """Build from the TOML tables; unknown tables or keys and ill-typed or out-of-range values raise
+        ``ValueError`` naming the file and key."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{source}: must be a mapping of tables")
+        unknown = sorted(set(data) - {"controller", "wheelie", "timeout"})
+        if unknown:
+            raise ValueError(f"{source}: unknown table(s) {unknown}; known are controller, wheelie, timeout")
+        try:
+            c = _validate(cls, data.get("controller", {}), "controller", cls._SPEC)
+            w = _validate(WheelieParams, data.get("wheelie", {}), "wheelie", WheelieParams._SPEC)
+            t = _validate(TimeoutParams, data.get("timeout", {}), "timeout", TimeoutParams._SPEC)
+            return cls(**c, wheelie=WheelieParams(**w), timeout=TimeoutParams(**t))
+        except ValueError as e:
+            raise ValueError(f"{source}: {e}") from None
+
+    @classmethod
+    def load(cls, path: str | Path) -> ControllerParams:
+        """Load a parameter TOML file (module docstring); errors raise ``ValueError`` naming the file."""
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ValueError(f"{p}: no such parameter file") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{p}: not valid TOML ({e})") from None
+        return cls.from_dict(data, source=str(p))
+
+    def save(self, path: str | Path) -> None:
+        import tomli_w
+
+        Path(path).write_text(tomli_w.dumps(self.to_dict()))
