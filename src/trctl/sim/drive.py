@@ -176,14 +176,14 @@ class _Driver:
         td = w.theta_dot[0]
         eta = ca.eta[0]
         if self.supp is not None:
-            td_l, flags = self.supp.update(
+            out = self.supp.update(
                 (float(s.rho[0]), float(s.rho[1])),
                 (float(s.rho_dot[0]), float(s.rho_dot[1])),
                 [float(c) for c in s.drive_current],
                 [float(t) for t in td],
                 cmd.cap(self.g.theta_dot_max),
             )
-            td = np.asarray(td_l)
+            td, flags = np.asarray(out[0], dtype=float), list(out[1])  # (rates, flags[, ...])
         return td, p.psi, eta, list(flags)
 
 

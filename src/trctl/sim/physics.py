@@ -39,6 +39,7 @@ __all__ = [
     "Sensors",
     "SurfacePatch",
     "build_mjcf",
+    "patches_from_terrain",
     "from_mujoco",
     "to_mujoco",
     "rotation_from_mujoco",
@@ -175,8 +176,7 @@ class PlantConfig:
 class SurfacePatch:
     """A piece of MuJoCo ground in trctl world axes (conventions §10: z down, h up).
 
-    ``kind``: ``"plane"`` (through ``centre``, tilted by ``tilt`` = (roll, pitch) rad of its normal in
-    the §10 sense: pitch > 0 rises toward +x, roll > 0 falls toward +y), ``"hfield"`` (``heights`` (ny, nx) elevations h over ``bounds``), ``"sphere"``,
+    ``kind``: ``"plane"`` (``h = centre[2] + gradient . ((x, y) - centre[:2])``), ``"hfield"`` (``heights`` (ny, nx) elevations h over ``bounds``), ``"sphere"``,
     ``"ellipsoid"``, ``"box"`` (``centre`` (x, y, h) and ``size`` half-extents, ``yaw`` rad).
     ``friction`` is the sliding coefficient; ``soft`` marks the compliant sand approximation.
     """
@@ -188,9 +188,60 @@ class SurfacePatch:
     centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
     size: tuple[float, ...] = (0.0,)
     yaw: float = 0.0
-    tilt: tuple[float, float] = (0.0, 0.0)
+    gradient: tuple[float, float] = (0.0, 0.0)  # plane: (dh/dx, dh/dy)
     soft: bool = False
     label: str = ""
+
+
+def patches_from_terrain(terrain: Any, *, resolution: float = 0.02, soft_below: float = 0.7) -> list[SurfacePatch]:
+    """MuJoCo ground for a ``trctl.terrain.Terrain`` (conventions §10).
+
+    Flat and planar bases become (tilted) planes, other bases (strips: bumps, steps, ramps; profiles)
+    a height field at ``resolution`` m over the terrain's bounds. Features become primitives: the
+    hemisphere dome and embedded spherical-cap rocks are spheres (exact), smooth rocks are sampled into
+    the height field, tiles are 2 mm-proud boxes carrying their own friction (MuJoCo takes the larger
+    friction of a contact pair). A surface whose friction is below ``soft_below`` is taken for sand and
+    gets the soft contact (``SurfacePatch.soft``): an approximation, MuJoCo has no deformable soil.
+    """
+    from .. import terrain as T
+
+    base = getattr(terrain, "base", terrain)
+    feats = tuple(getattr(terrain, "features", ()))
+    mu = float(terrain.friction)
+    soft = mu < soft_below
+    out: list[SurfacePatch] = []
+    smooth = [f for f in feats if f.kind == "smooth"]
+    x0, x1, y0, y1 = terrain.bounds
+    if isinstance(base, (T.Flat, T.Plane)) and not smooth:
+        h0 = float(base.height(np.array(0.0), np.array(0.0)))
+        gx, gy = (float(np.asarray(v)) for v in base.gradient(np.array(0.0), np.array(0.0)))
+        out.append(SurfacePatch("plane", friction=mu, centre=(0.0, 0.0, h0), gradient=(gx, gy), soft=soft,
+                                label="sand (approximation)" if soft else ""))  # fmt: skip
+    else:
+        nx = max(2, int(round((x1 - x0) / resolution)) + 1)
+        ny = max(2, int(round((y1 - y0) / resolution)) + 1)
+        xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
+        X, Y = np.meshgrid(xs, ys)
+        h = np.asarray(base.height(X, Y), dtype=float)
+        for f in smooth:
+            dx, dy = X - f.center[0], Y - f.center[1]
+            u = np.maximum(1.0 - (dx * dx + dy * dy) / (f.radius**2), 0.0)
+            h = np.maximum(h, np.asarray(base.height(X, Y)) + f.height * u**3)
+        out.append(SurfacePatch("hfield", friction=mu, bounds=(x0, x1, y0, y1), heights=h, soft=soft,
+                                label="sand (approximation)" if soft else ""))  # fmt: skip
+        # outside the sampled region the rover stands on the base's level at the edge: a plane below
+        out.append(SurfacePatch("plane", friction=mu, centre=(0.0, 0.0, float(h.min()) - 0.5), soft=soft))
+    for f in feats:
+        cx, cy = f.center
+        hb = float(base.height(np.array(cx), np.array(cy)))
+        if f.kind in ("hemisphere", "cap"):
+            out.append(SurfacePatch("sphere", friction=max(f.friction, mu), centre=(cx, cy, hb + f.sphere_center_elevation),
+                                    size=(f.sphere_radius,), label=f.kind))  # fmt: skip
+        elif f.kind == "tile":
+            t = 0.05
+            out.append(SurfacePatch("box", friction=f.friction, centre=(cx, cy, hb + 0.002 - t),
+                                    size=(f.size[0] / 2, f.size[1] / 2, t), label="tile"))  # fmt: skip
+    return out
 
 
 class TerrainLike(Protocol):
@@ -216,11 +267,12 @@ def _surface_xml(patches: list[SurfacePatch], cfg: PlantConfig) -> tuple[str, st
         common = f'contype="1" conaffinity="2" condim="3" friction="{p.friction:.6g} 0.005 0.0001" {sol}'
         name = f"ground{k}"
         if p.kind == "plane":
-            roll, pitch = p.tilt
-            # trctl R_y(pitch) R_x(roll) about z-down axes = MuJoCo rotations of -pitch about y, roll about x
+            gx, gy = p.gradient
+            # surface z_mj = h(x, -y_mj): its upward normal in MuJoCo axes is (-dh/dx, +dh/dy, 1)
             geoms.append(
-                f'<geom name="{name}" type="plane" size="0 0 1" pos="{_fmt(to_mujoco([p.centre[0], p.centre[1], -p.centre[2]]))}" '
-                f'euler="{math.degrees(roll):.9g} {math.degrees(-pitch):.9g} 0" {common} rgba=".75 .6 .45 1"/>'
+                f'<geom name="{name}" type="plane" size="0 0 1" '
+                f'pos="{_fmt(to_mujoco([p.centre[0], p.centre[1], -p.centre[2]]))}" '
+                f'zaxis="{_fmt([-gx, gy, 1.0])}" {common} rgba=".75 .6 .45 1"/>'
             )
         elif p.kind == "hfield":
             h = np.asarray(p.heights, dtype=float)
@@ -247,7 +299,7 @@ def _surface_xml(patches: list[SurfacePatch], cfg: PlantConfig) -> tuple[str, st
             cx, cy, ch = p.centre
             pos = _fmt(to_mujoco([cx, cy, -ch]))
             quat = f'euler="0 0 {-math.degrees(p.yaw):.9g}"'  # trctl yaw about z-down = -yaw about MuJoCo z
-            rgba = ".55 .55 .6 1" if p.friction >= 0.9 else ".8 .7 .5 1"
+            rgba = {"tile": ".6 .6 .62 1", "cap": ".45 .35 .3 1", "hemisphere": ".8 .8 .85 1"}.get(p.label, ".8 .7 .5 1")
             geoms.append(
                 f'<geom name="{name}" type="{p.kind}" size="{_fmt(p.size)}" pos="{pos}" {quat} '
                 f'{common} rgba="{rgba}"/>'
