@@ -352,22 +352,22 @@ ALTERNATIVE_READINGS = {
             (r"\sin(\beta + \kappa_2)) + \cos(\eta_5)", r"\sin(\beta + \kappa_2))) + \cos(\eta_5)"),
             ("))/R_w.", ")))/R_w."),
         ],
-    ),  # fmt: skip
+    ),
     "B4 minus on the first product only": (
         "theta_dot_5",
         [
-            (r"-((\cos(\beta)", r"-(\cos(\beta)"),
+            (r"-((\cos(\beta)", r"(-(\cos(\beta)"),
             (r"\sin(\rho_1))(\dot{x}", r"\sin(\rho_1)))(\dot{x}"),
-            ("))/R_w.", "))/R_w."),
+            ("))/R_w.", ")))/R_w."),
         ],
-    ),  # fmt: skip
+    ),
     "B5 factor closed after (xdot + ...)": (
         "theta_dot_6",
         [
             (r"\sin(\beta - \kappa_2)) - \cos(\eta_6)", r"\sin(\beta - \kappa_2))) - \cos(\eta_6)"),
             ("))/R_w.", ")))/R_w."),
         ],
-    ),  # fmt: skip
+    ),
 }
 
 
