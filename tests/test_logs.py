@@ -1,0 +1,335 @@
+"""Log files (Parquet, CSV, MCAP): exact round trip, damaged files, atomic writes; run summary and
+``trctl info``."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from trctl import logs
+from trctl import telemetry as tl
+from trctl.analysis.summary import summarize, wheelie_events
+from trctl.cli import main
+
+FORMATS = [".parquet", ".csv", ".mcap"]
+
+
+def _random_table(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Every telemetry field with random bit-pattern floats (all magnitudes, subnormals, +-0, NaN,
+    +-inf), full-range ints and random bools, in a shuffled column order."""
+    rng = np.random.default_rng(seed)
+    cols: dict[str, np.ndarray] = {}
+    for f in tl.FIELDS:
+        if f.dtype == "float64":
+            a = rng.integers(0, 2**64, size=n, dtype=np.uint64).view(np.float64)
+            special = np.array([np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, -1.7976931348623157e308])
+            a[rng.random(n) < 0.2] = rng.choice(special)
+        elif f.dtype == "int64":
+            a = rng.integers(np.iinfo(np.int64).min, np.iinfo(np.int64).max, size=n, endpoint=True)
+        else:
+            a = rng.random(n) < 0.5
+        cols[f.name] = a
+    cols["time"] = np.arange(n) / 8.0
+    names = list(cols)
+    rng.shuffle(names)
+    return {k: cols[k] for k in names}
+
+
+def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    if list(a) != list(b):
+        return False
+    for k in a:
+        x, y = a[k], b[k]
+        if x.dtype != y.dtype or not np.array_equal(x, y, equal_nan=x.dtype.kind == "f"):
+            return False
+        if x.dtype.kind == "f":  # -0.0 stays -0.0 (NaN payloads are not kept by the text formats)
+            ok = ~np.isnan(x)
+            if not np.array_equal(np.signbit(x[ok]), np.signbit(y[ok])):
+                return False
+    return True
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_round_trip_is_exact_for_all_fields_nan_inf_extremes_and_order(tmp_path, ext):
+    cols = _random_table(300, seed=FORMATS.index(ext))
+    md = {"rover": "curiosity", "note": "multi\nline, ünïcode", "": ""}
+    p = logs.write_table(tmp_path / f"run{ext}", cols, metadata=md, topic="tlm/8hz")
+    t = logs.read_table(p)
+    assert _same(cols, t.columns)
+    assert t.metadata == md and t.topic == "tlm/8hz" and t.n_rows == 300
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_round_trip_of_empty_tables(tmp_path, ext):
+    zero_rows = tl.records_to_columns([])
+    logs.write_table(tmp_path / f"a{ext}", zero_rows)
+    t = logs.read_table(tmp_path / f"a{ext}")
+    assert _same(zero_rows, t.columns) and t.metadata == {} and t.topic == "telemetry"
+    logs.write_table(tmp_path / f"b{ext}", {})
+    assert logs.read_table(tmp_path / f"b{ext}").columns == {}
+
+
+tables = st.integers(0, 6).flatmap(
+    lambda n: st.fixed_dictionaries(
+        {
+            "x": hnp.arrays(np.float64, n, elements=st.floats(allow_nan=True, allow_infinity=True)),
+            "k": hnp.arrays(np.int64, n),
+            "flag": hnp.arrays(np.bool_, n),
+            'a,b "quoted"': hnp.arrays(np.float64, n, elements=st.floats(width=64)),
+        }
+    )
+)
+
+
+@settings(max_examples=25)
+@given(tables)
+def test_round_trip_is_exact_for_random_small_tables(cols):
+    with tempfile.TemporaryDirectory() as d:
+        for ext in FORMATS:
+            logs.write_table(Path(d) / f"t{ext}", cols)
+            assert _same(cols, logs.read_table(Path(d) / f"t{ext}").columns), ext
+
+
+def _damage_and_expect_logerror(p: Path, data: bytes) -> str:
+    p.write_bytes(data)
+    with pytest.raises(logs.LogError) as e:
+        logs.read_table(p)
+    msg = str(e.value)
+    assert str(p) in msg and "\n" not in msg
+    return msg
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_truncated_garbage_and_empty_files_raise_logerror(tmp_path, ext):
+    p = tmp_path / f"run{ext}"
+    logs.write_table(p, _random_table(200))
+    raw = p.read_bytes()
+    _damage_and_expect_logerror(p, raw[: len(raw) // 2])
+    _damage_and_expect_logerror(p, raw[:-1])
+    _damage_and_expect_logerror(p, b"")
+    _damage_and_expect_logerror(p, np.random.default_rng(1).bytes(4000))
+    _damage_and_expect_logerror(p, b"time,step_id\n0.0,1\n")
+    assert issubclass(logs.LogError, ValueError)
+
+
+def test_csv_cut_at_a_line_boundary_is_caught_by_the_row_count(tmp_path):
+    p = tmp_path / "run.csv"
+    logs.write_table(p, _random_table(50))
+    raw = p.read_bytes()
+    cut = raw.index(b"\n", len(raw) // 2) + 1  # a file of whole lines, just fewer of them
+    assert "truncated" in _damage_and_expect_logerror(p, raw[:cut])
+
+
+def test_csv_with_a_bad_value_names_the_column(tmp_path):
+    p = tmp_path / "run.csv"
+    logs.write_table(p, {"a": np.array([1.5]), "f": np.array([True])})
+    text = p.read_text().replace("1.5,1", "1.5,2")
+    assert "column f" in _damage_and_expect_logerror(p, text.encode())
+
+
+def test_unknown_extension_and_missing_file_raise_logerror(tmp_path):
+    with pytest.raises(logs.LogError, match="unknown log format"):
+        logs.write_table(tmp_path / "run.txt", {"a": np.zeros(2)})
+    with pytest.raises(logs.LogError, match="unknown log format"):
+        logs.read_table(tmp_path / "run")
+    with pytest.raises(logs.LogError, match="no such file"):
+        logs.read_table(tmp_path / "nope.parquet")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_read_with_another_topic_raises_logerror(tmp_path, ext):
+    p = logs.write_table(tmp_path / f"run{ext}", {"a": np.zeros(2)}, topic="telemetry")
+    assert logs.read_table(p, topic="telemetry").topic == "telemetry"
+    with pytest.raises(logs.LogError, match="other"):
+        logs.read_table(p, topic="other")
+
+
+@pytest.mark.parametrize(
+    "cols",
+    [
+        {"a": np.zeros(3, dtype=np.float32)},
+        {"a": np.array(["x", "y"])},
+        {"a": np.zeros(3), "b": np.zeros(2)},
+        {"a": np.zeros((3, 2))},
+        {"bad\nname": np.zeros(3)},
+    ],
+)
+def test_bad_columns_raise_before_anything_is_written(tmp_path, cols):
+    with pytest.raises(ValueError):
+        logs.write_table(tmp_path / "run.parquet", cols)
+    assert list(tmp_path.iterdir()) == []
+
+
+_HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_json_values"}
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_write_is_atomic_when_a_column_fails_to_encode_midway(tmp_path, ext, monkeypatch):
+    p = tmp_path / f"run{ext}"
+    good = _random_table(100, seed=5)
+    logs.write_table(p, good)
+    before = p.read_bytes()
+    real = getattr(logs, _HOOKS[ext])
+    seen: list[str] = []
+
+    def failing(name, a):
+        seen.append(name)
+        if len(seen) == 40:
+            raise RuntimeError(f"cannot encode {name}")
+        return real(name, a)
+
+    monkeypatch.setattr(logs, _HOOKS[ext], failing)
+    with pytest.raises(RuntimeError, match="cannot encode"):
+        logs.write_table(p, _random_table(100, seed=6))
+    assert len(seen) == 40  # it failed in the middle of the table
+    assert p.read_bytes() == before  # the old file is untouched
+    assert [q.name for q in tmp_path.iterdir()] == [p.name]  # no temporary file left
+    (tmp_path / "new").mkdir()
+    seen.clear()
+    with pytest.raises(RuntimeError):
+        logs.write_table(tmp_path / "new" / f"x{ext}", good)
+    assert list((tmp_path / "new").iterdir()) == []
+    monkeypatch.undo()
+    assert _same(logs.read_table(p).columns, good)
+
+
+def test_mcap_is_strict_json_with_schema_and_log_time_from_time_column(tmp_path):
+    from mcap.reader import make_reader
+
+    cols = {
+        "time": np.array([0.0, 0.125, np.nan, 0.375]),
+        "x": np.array([np.nan, np.inf, -np.inf, 1.0]),
+        "k": np.array([1, 2, 3, 4]),
+        "f": np.array([True, False, True, True]),
+    }
+    p = logs.write_table(tmp_path / "run.mcap", cols, metadata={"rover": "osr"})
+
+    def no_constants(c):
+        raise AssertionError(f"non-JSON constant {c}")
+
+    with p.open("rb") as fh:
+        r = make_reader(fh)
+        msgs = list(r.iter_messages(topics=["telemetry"]))
+        (schema, channel, _), *_ = msgs
+        assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+        js = json.loads(schema.data)
+        assert js["type"] == "object" and list(js["properties"]) == list(cols)
+        assert js["properties"]["f"]["type"] == "boolean" and js["properties"]["k"]["type"] == "integer"
+        rows = [json.loads(m.data, parse_constant=no_constants) for _, _, m in msgs]
+        assert [m.log_time for _, _, m in msgs] == [0, 125_000_000, 125_000_000, 375_000_000]
+        assert rows[0]["x"] == "NaN" and rows[1]["x"] == "Infinity" and rows[2]["x"] == "-Infinity"
+        assert rows[3] == {"time": 0.375, "x": 1.0, "k": 4, "f": True}
+        assert {m.name: m.metadata for m in r.iter_metadata()}["trctl"] == {"rover": "osr"}
+
+
+def test_csv_is_readable_by_plain_csv_tools(tmp_path):
+    cols = {"time": np.array([0.0, 0.125]), "k": np.array([3, -4]), "f": np.array([True, False])}
+    p = logs.write_table(tmp_path / "run.csv", cols)
+    a = np.loadtxt(p, delimiter=",", comments="#", skiprows=6)
+    assert np.array_equal(a, [[0.0, 3, 1], [0.125, -4, 0]])
+    assert p.read_text().splitlines()[5] == "time,k,f"
+
+
+def test_compressed_size_grows_with_rows_and_shrinks_for_repetitive_data():
+    rnd = _random_table(2000)
+    small = tl.empty_columns(2000)
+    assert logs.compressed_size(rnd) > 10 * logs.compressed_size(small)
+    assert logs.compressed_size(_random_table(4000)) > 1.5 * logs.compressed_size(rnd)
+
+
+# ---------------------------------------------------------------------------------------- summary
+def _synthetic_run() -> dict[str, np.ndarray]:
+    """400 samples at 8 Hz, 1 cm per sample; wheelies: LM [10, 30) and [100, 104); LR [0, 16) (on from
+    the start); RR [392, 400) (still on at the end); RM none."""
+    n = 400
+    cols = tl.empty_columns(n)
+    cols["time"] = 100.0 + np.arange(n) / 8.0
+    cols["odometry"] = 5.0 + 0.01 * np.arange(n)
+    cols["f_trctl_active"][:] = True
+    cols["f_trctl_algorithm"][:] = tl.ALGORITHM_ADAPTIVE
+    cols["f_trctl_algorithm"][300:] = tl.ALGORITHM_PLANAR
+    for k in tl.wheel_fields("f_wheel_rate_ack"):
+        cols[k][:] = 5.0
+    for k in tl.wheel_fields("f_wheel_rate_cmd"):
+        cols[k][:] = 4.0
+    cols["f_wheelie_lm"][10:30] = True
+    cols["f_wheelie_lm"][100:104] = True
+    cols["f_wheelie_lr"][0:16] = True
+    cols["f_wheelie_rr"][392:] = True
+    cols["f_contact_fail_rm"][50:57] = True
+    cols["f_rate_fail_lf"][3] = True
+    cols["f_input_fault"][200:202] = True
+    return cols
+
+
+def test_wheelie_events_find_rising_edges_and_durations():
+    t = np.arange(10) / 8.0
+    starts, dur = wheelie_events(np.array([1, 1, 0, 0, 1, 0, 1, 1, 1, 1], dtype=bool), t)
+    assert starts.tolist() == [0, 4, 6]
+    assert dur.tolist() == [0.25, 0.125, 0.5]
+    s0, d0 = wheelie_events(np.zeros(0, dtype=bool), t[:0])
+    assert s0.size == d0.size == 0
+
+
+def test_summary_of_synthetic_run_gives_known_counts_durations_and_distances():
+    s = summarize(_synthetic_run())
+    dist = 0.01 * 399
+    assert s["samples"] == 400 and s["duration_s"] == pytest.approx(399 / 8)
+    assert s["distance_m"] == pytest.approx(dist)
+    assert s["mean_speed_ratio"] == pytest.approx(0.8) and s["speed_ratio_samples"] == 400
+    assert s["algorithm_samples"] == {"ADAPTIVE": 300, "PLANAR": 100}
+    assert s["contact_fail_samples"] == {"LF": 0, "RF": 0, "LM": 0, "RM": 7, "LR": 0, "RR": 0}
+    assert s["rate_fail_samples"]["LF"] == 1 and sum(s["rate_fail_samples"].values()) == 1
+    assert s["fault_samples"] == {"timeout": 0, "input": 2}
+    w = s["wheelies"]
+    assert w["LM"]["detections"] == 2 and w["LM"]["mean_duration_s"] == pytest.approx((2.5 + 0.5) / 2)
+    assert w["LM"]["mean_distance_m"] == pytest.approx(dist / 2)
+    assert w["LR"] == {"detections": 1, "mean_duration_s": 2.0, "mean_distance_m": pytest.approx(dist)}
+    assert w["RR"]["detections"] == 1 and w["RR"]["mean_duration_s"] == pytest.approx(1.0)
+    assert w["RM"] == {"detections": 0, "mean_duration_s": None, "mean_distance_m": None}
+    assert w["all"]["detections"] == 4
+    assert w["all"]["mean_duration_s"] == pytest.approx((2.5 + 0.5 + 2.0 + 1.0) / 4)
+    assert w["all"]["mean_distance_m"] == pytest.approx(dist / 4)
+    assert s["mbit_per_m"] == pytest.approx(logs.compressed_size(_synthetic_run()) * 8e-6 / dist)
+
+
+def test_summary_of_a_partial_table_reports_missing_figures_as_none():
+    s = summarize({"time": np.arange(5) / 8.0})
+    assert s["distance_m"] is None and s["mean_speed_ratio"] is None and s["wheelies"] is None
+    assert s["mbit_per_m"] is None and s["contact_fail_samples"]["LF"] is None
+    assert s["duration_s"] == pytest.approx(0.5)
+    assert summarize({})["samples"] == 0
+
+
+def test_info_prints_summary_table_and_json(tmp_path):
+    p = logs.write_table(tmp_path / "run.mcap", _synthetic_run(), metadata={"rover": "curiosity"})
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code == 0, r.output
+    assert "wheelies LM" in r.output and "2 detections" in r.output and "curiosity" in r.output
+    r = CliRunner().invoke(main, ["info", str(p), "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["metadata"] == {"rover": "curiosity"} and d["samples"] == 400
+    assert d["wheelies"]["LM"]["detections"] == 2 and d["wheelies"]["RM"]["mean_duration_s"] is None
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_info_on_a_damaged_file_fails_with_one_error_line(tmp_path, ext):
+    p = logs.write_table(tmp_path / f"run{ext}", _synthetic_run())
+    p.write_bytes(p.read_bytes()[:1000])
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code != 0 and not isinstance(r.exception, logs.LogError | ValueError)
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("Error:") and str(p) in err[0]
+    assert r.stdout == ""  # nothing half-printed
+    assert os.path.exists(p)
