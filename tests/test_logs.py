@@ -333,3 +333,22 @@ def test_info_on_a_damaged_file_fails_with_one_error_line(tmp_path, ext):
     assert len(err) == 1 and err[0].startswith("Error:") and str(p) in err[0]
     assert r.stdout == ""  # nothing half-printed
     assert os.path.exists(p)
+
+
+def test_foreign_parquet_types_convert_safely_or_raise(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "foreign.parquet"
+    pq.write_table(
+        pa.table({"f": pa.array([1.5, None], pa.float32()), "i": pa.array([1, -2], pa.int16())}), p
+    )
+    t = logs.read_table(p)
+    assert t.columns["i"].dtype == np.int64 and t.columns["i"].tolist() == [1, -2]
+    assert t.columns["f"].dtype == np.float64 and t.columns["f"][0] == 1.5 and np.isnan(t.columns["f"][1])
+    pq.write_table(pa.table({"u": pa.array([1, 2**64 - 1], pa.uint64())}), p)
+    with pytest.raises(logs.LogError, match="column u"):
+        logs.read_table(p)
+    pq.write_table(pa.table({"s": pa.array(["a", "b"])}), p)
+    with pytest.raises(logs.LogError, match="column s"):
+        logs.read_table(p)

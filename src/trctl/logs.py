@@ -27,7 +27,8 @@ metadata and a topic name:
   unit and description; ``log_time`` is the ``time`` column in ns (8 Hz from 0 without one; a
   non-finite or negative time repeats the previous log time — the exact value stays in the message).
   JSON has no NaN or infinity, so those floats are the strings ``"NaN"``, ``"Infinity"`` and
-  ``"-Infinity"`` (JavaScript's names). Foxglove and PlotJuggler open the file. Metadata is an MCAP
+  ``"-Infinity"`` (JavaScript's names); integers beyond 2**53 lose precision in JavaScript viewers
+  (not in ``read_table``). Foxglove and PlotJuggler open the file. Metadata is an MCAP
   metadata record named ``trctl``.
 
 Writes go to a temporary file in the destination's folder, renamed over the destination only when
@@ -163,19 +164,22 @@ def _read_parquet(path: Path) -> Table:
     for name, col in zip(t.column_names, t.columns, strict=True):
         ty = col.type
         if pa.types.is_boolean(ty):
-            dt = _DTYPES["bool"]
+            target, dt = pa.bool_(), _DTYPES["bool"]
         elif pa.types.is_integer(ty):
-            dt = _DTYPES["int64"]
+            target, dt = pa.int64(), _DTYPES["int64"]
         elif pa.types.is_floating(ty):
-            dt = _DTYPES["float64"]
+            target, dt = pa.float64(), _DTYPES["float64"]
         else:
             raise LogError(f"{path}: column {name} has type {ty}, not a float, integer or boolean")
         if col.null_count and dt.kind != "f":
             raise LogError(f"{path}: column {name} has {col.null_count} null value(s)")
-        a = col.to_numpy(zero_copy_only=False)
-        if dt.kind == "f" and col.null_count:
-            a = np.asarray(col.cast(pa.float64()).fill_null(math.nan).to_numpy(zero_copy_only=False))
-        cols[name] = np.ascontiguousarray(a, dtype=dt)
+        try:
+            col = col.cast(target)  # safe cast: a uint64 beyond int64 raises rather than wraps
+        except pa.ArrowException as e:
+            raise LogError(f"{path}: column {name}: {_one_line(e)}") from None
+        if col.null_count:
+            col = col.fill_null(math.nan)
+        cols[name] = np.ascontiguousarray(col.to_numpy(zero_copy_only=False), dtype=dt)
     return Table(cols, metadata, topic)
 
 
