@@ -16,6 +16,8 @@ import numpy as np
 #: verb -> "module:function" of a click command, imported on first use.
 _COMMANDS: dict[str, str] = {
     "info": "trctl.analysis.summary:info",
+    "simulate": "trctl.analysis.compare:simulate",
+    "compare": "trctl.analysis.compare:compare",
 }
 
 

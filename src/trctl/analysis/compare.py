@@ -1,0 +1,267 @@
+"""TRCTL off vs on on the physics testbed: the paper's Fig. 12 table, Figs 10-11 CDFs, and drive metrics.
+
+Per wheel and per group (all, front, middle, rear) the mean resultant contact load (N, what a hub load
+cell reads) and the mean |drive torque| (N m), averaged over the driving samples while the rover is on
+the tile course, pooled over runs; reductions are ``(off - on) / off`` (paper Sec. 3, Fig. 12). The
+paper's table gives no units; its values fit lbf and in-lbf or ft-lbf for Scarecrow (318 kg on Earth:
+~520 N = 117 lbf static load per wheel), so only the percentages are compared.
+
+Other metrics: slip per wheel (``1 - distance of O / wheel path``, driving samples), unintended yaw on
+straight arcs (heading change), drive duration and mean speed ratio (on / off duration), wheelie
+detections (count, mean duration, mean distance between onsets; Table 2).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import click
+import numpy as np
+
+from ..geometry import WHEEL_NAMES
+
+__all__ = ["GROUPS", "PAPER_FIG12", "Comparison", "compare_runs", "format_table", "plot_cdfs", "compare", "simulate"]
+
+GROUPS = {"all": [0, 1, 2, 3, 4, 5], "front": [0, 1], "middle": [2, 3], "rear": [4, 5]}
+
+#: Paper Fig. 12 (Scarecrow, complex terrain): (load off, load on, %, torque off, torque on, %).
+PAPER_FIG12 = {
+    "all": (140.9, 138.2, 5.1, 30.2, 25.6, 15.6),
+    "front": (154.4, 139.8, 9.4, 35.4, 28.6, 19.4),
+    "middle": (154.1, 151.0, 2.0, 27.7, 26.8, 3.4),
+    "rear": (169.4, 162.8, 3.9, 39.8, 31.6, 20.7),
+}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of ``compare_runs`` (all numbers SI; JSON via ``to_dict``)."""
+
+    scenario: str
+    runs: int
+    load_off: list[float]  # per wheel, N
+    load_on: list[float]
+    torque_off: list[float]  # per wheel, N m
+    torque_on: list[float]
+    groups: dict[str, dict[str, float]]
+    slip_off: list[float]
+    slip_on: list[float]
+    yaw_error_off_deg: float
+    yaw_error_on_deg: float
+    duration_off: float
+    duration_on: float
+    speed_ratio: float
+    wheelies_off: dict[str, float]
+    wheelies_on: dict[str, float]
+    timeouts: int
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["paper_fig12"] = PAPER_FIG12
+        d["units"] = {"load": "N", "torque": "N m", "slip": "fraction", "duration": "s"}
+        return d
+
+
+def _pool(results, key: str) -> np.ndarray:
+    parts = []
+    for r in results:
+        s = r.samples
+        m = s["driving"] & s["tile_zone"]
+        parts.append(np.abs(s[key][m]))
+    return np.concatenate(parts) if parts else np.zeros((0, 6))
+
+
+def _slip(results, R_w: float) -> np.ndarray:
+    out = []
+    for r in results:
+        s = r.samples
+        m = s["driving"]
+        if m.sum() < 2:
+            continue
+        idx = np.flatnonzero(m)
+        pos = s["position"][idx, :2]
+        dist = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+        dt = np.diff(s["t"][idx])
+        cont = dt < 0.2  # skip the gaps between steps
+        wheel = np.abs(s["wheel_rate"][idx[1:]]) * dt[:, None] * R_w
+        w = wheel[cont].sum(axis=0)
+        out.append(1.0 - dist[cont].sum() / np.where(w > 0, w, np.nan))
+    return np.nanmean(np.array(out), axis=0) if out else np.full(6, np.nan)
+
+
+def _wheelies(results) -> dict[str, float]:
+    n, durs, gaps = 0, [], []
+    for r in results:
+        s = r.samples
+        f = s["wheelie"].any(axis=1) if s["wheelie"].ndim == 2 else np.zeros(s["t"].shape, bool)
+        e = np.diff(np.concatenate([[0], f.astype(int), [0]]))
+        on, off = np.flatnonzero(e == 1), np.flatnonzero(e == -1)
+        n += on.size
+        t = s["t"]
+        durs += [float(t[min(b, t.size - 1)] - t[a]) for a, b in zip(on, off, strict=True)]
+        gaps += list(np.diff(s["odometry"][on]))
+    return {"count": float(n), "mean_duration_s": float(np.mean(durs)) if durs else math.nan,
+            "mean_distance_m": float(np.mean(gaps)) if gaps else math.nan}  # fmt: skip
+
+
+def _yaw_err(results) -> float:
+    errs = [abs(st["heading_error"]) for r in results for st in r.steps if st["kind"] == "arc"]
+    return math.degrees(float(np.mean(errs))) if errs else math.nan
+
+
+def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
+    """Fig. 12 metrics from lists of ``DriveResult`` with TRCTL off and on."""
+    lo, ln = _pool(off, "resultant"), _pool(on, "resultant")
+    to, tn = _pool(off, "torque"), _pool(on, "torque")
+    groups = {}
+    for gname, idx in GROUPS.items():
+        a, b = float(lo[:, idx].mean()), float(ln[:, idx].mean())
+        c, d = float(to[:, idx].mean()), float(tn[:, idx].mean())
+        groups[gname] = {"load_off": a, "load_on": b, "load_reduction": (a - b) / a,
+                         "torque_off": c, "torque_on": d, "torque_reduction": (c - d) / c}  # fmt: skip
+    dur_off = float(np.mean([sum(st["duration"] for st in r.steps if "duration" in st) for r in off]))
+    dur_on = float(np.mean([sum(st["duration"] for st in r.steps if "duration" in st) for r in on]))
+    timeouts = sum(bool(st.get("timeout")) for r in [*off, *on] for st in r.steps)
+    return Comparison(
+        scenario=scenario, runs=len(on),
+        load_off=lo.mean(0).tolist(), load_on=ln.mean(0).tolist(),
+        torque_off=to.mean(0).tolist(), torque_on=tn.mean(0).tolist(), groups=groups,
+        slip_off=_slip(off, R_w).tolist(), slip_on=_slip(on, R_w).tolist(),
+        yaw_error_off_deg=_yaw_err(off), yaw_error_on_deg=_yaw_err(on),
+        duration_off=dur_off, duration_on=dur_on, speed_ratio=dur_off / dur_on if dur_on else math.nan,
+        wheelies_off=_wheelies(off), wheelies_on=_wheelies(on), timeouts=timeouts,
+    )  # fmt: skip
+
+
+def format_table(c: Comparison, paper: bool = True) -> str:
+    """The Fig. 12 layout (loads N, torques N m), the paper's percentages beside ours."""
+    lines = [f"Load and torque reduction, scenario {c.scenario}, {c.runs} run(s) each (TRCTL off / on)",
+             f"{'group':<7} {'load off':>9} {'load on':>8} {'red.':>7} {'paper':>6} | "
+             f"{'torque off':>10} {'on':>7} {'red.':>7} {'paper':>6}"]  # fmt: skip
+    for gname, v in c.groups.items():
+        p = PAPER_FIG12[gname]
+        lines.append(
+            f"{gname:<7} {v['load_off']:9.1f} {v['load_on']:8.1f} {100 * v['load_reduction']:6.1f}% "
+            f"{p[2]:5.1f}% | {v['torque_off']:10.1f} {v['torque_on']:7.1f} {100 * v['torque_reduction']:6.1f}% "
+            f"{p[5]:5.1f}%"
+        )
+    lines.append("per wheel   " + " ".join(f"{n:>7}" for n in WHEEL_NAMES))
+    for lab, arr in (("load off N", c.load_off), ("load on N", c.load_on), ("torque off", c.torque_off),
+                     ("torque on", c.torque_on)):  # fmt: skip
+        lines.append(f"{lab:<11} " + " ".join(f"{v:7.1f}" for v in arr))
+    lines.append(f"{'slip off %':<11} " + " ".join(f"{100 * v:7.2f}" for v in c.slip_off))
+    lines.append(f"{'slip on %':<11} " + " ".join(f"{100 * v:7.2f}" for v in c.slip_on))
+    lines.append(
+        f"duration off {c.duration_off:.1f} s, on {c.duration_on:.1f} s (speed ratio {c.speed_ratio:.3f}); "
+        f"|heading error| off {c.yaw_error_off_deg:.2f} deg, on {c.yaw_error_on_deg:.2f} deg; "
+        f"wheelies on: {int(c.wheelies_on['count'])}; timeouts {c.timeouts}"
+    )
+    if paper:
+        lines.append("paper Fig. 12 (Scarecrow, units not stated): all 140.9/138.2 load, 30.2/25.6 torque")
+    return "\n".join(lines)
+
+
+def plot_cdfs(off: list, on: list, out_dir: Path, wheel: int = 5) -> list[Path]:
+    """Figs 10-11: cumulative distributions of ``wheel``'s (default RR) load and torque, off red, on green."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for key, fig_no, unit, what in (("resultant", 10, "N", "resultant load"), ("torque", 11, "N m", "drive torque")):
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for res, col, lab in ((off, "red", "TRCTL off"), (on, "green", "TRCTL on")):
+            v = np.sort(_pool(res, key)[:, wheel])
+            if v.size:
+                ax.plot(v, np.arange(1, v.size + 1) / v.size, color=col, label=lab)
+        ax.set_xlabel(f"{WHEEL_NAMES[wheel]} {what} [{unit}]")
+        ax.set_ylabel("cumulative fraction")
+        ax.set_title(f"Fig. {fig_no}-style: {WHEEL_NAMES[wheel]} {what}")
+        ax.legend()
+        fig.tight_layout()
+        p = out_dir / f"fig{fig_no}_{WHEEL_NAMES[wheel].lower()}_{key}_cdf.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_scale: float = 1.0,
+                   progress: bool = True, geom=None) -> tuple[Comparison, list, list]:  # fmt: skip
+    """Drive ``scenario`` ``runs`` times with TRCTL off and on (seeded runs 0..runs-1)."""
+    from ..geometry import RoverGeometry
+    from ..sim.scenarios import get, run_scenario
+
+    sc = get(scenario)
+    g = geom or RoverGeometry.preset("curiosity")
+    total = 2 * runs * sum(abs(getattr(p, "length", 0.0)) for p in sc.plan(g)) * length_scale
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(total, 2), unit="m", desc=f"{scenario} x{runs} off/on", leave=False)
+    off, on = [], []
+    for k in range(runs):
+        for flag, acc in ((False, off), (True, on)):
+            r, _ = run_scenario(sc, geom=g, plant=plant, trctl=flag, run=k, length_scale=length_scale,
+                                progress=(lambda d: bar.update(round(d, 4))) if bar else None)  # fmt: skip
+            acc.append(r)
+    if bar:
+        bar.close()
+    return compare_runs(off, on, scenario, g.R_w), off, on
+
+
+@click.command("compare")
+@click.option("--scenario", default="complex-terrain", show_default=True, help="Scenario name.")
+@click.option("--runs", default=3, show_default=True, type=click.IntRange(1, 20), help="Runs each, off and on.")
+@click.option("--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"]))
+@click.option("--length-scale", default=1.0, show_default=True, type=click.FloatRange(0.05, 1.0),
+              help="Shorten the drive (quick looks).")  # fmt: skip
+@click.option("--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False))
+def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
+    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
+    from ..sim.scenarios import scenario_names
+
+    if scenario not in scenario_names():
+        raise click.ClickException(f"unknown scenario {scenario!r}; choose one of {scenario_names()}")
+    c, off, on = run_comparison(scenario, runs, plant, length_scale)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    click.echo(format_table(c))
+    pngs = plot_cdfs(off, on, out)
+    (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=1, default=float))
+    click.echo(f"wrote {out / 'comparison.json'}, " + ", ".join(str(p) for p in pngs))
+
+
+@click.command("simulate")
+@click.option("--scenario", required=True, help="Scenario name (trctl.sim.scenarios).")
+@click.option("--trctl/--no-trctl", "trctl_on", default=True, show_default=True)
+@click.option("--wheelie/--no-wheelie", default=True, show_default=True, help="Wheelie suppression.")
+@click.option("--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"]))
+@click.option("--run", "run_idx", default=0, show_default=True, type=int, help="Seeded run index.")
+@click.option("--out", "out_path", default="telemetry.npz", show_default=True, type=click.Path(dir_okay=False))
+def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, out_path: str) -> None:
+    """Run one scenario on the physics testbed and write its telemetry (NumPy .npz, one array per
+    signal; SI units, trctl frames) plus a JSON step summary beside it."""
+    from ..sim.scenarios import get, run_scenario
+
+    try:
+        sc = get(scenario)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+    r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx)
+    out = Path(out_path)
+    np.savez_compressed(out, **r.samples)
+    out.with_suffix(".json").write_text(json.dumps({"scenario": sc.name, "approximation": sc.approximation,
+                                                    "steps": r.steps}, indent=1, default=float))  # fmt: skip
+    s = r.samples
+    m = s["driving"]
+    click.echo(f"{sc.name}: {p.time:.1f} s simulated, {len(r.steps)} step(s), mean load "
+               f"{s['resultant'][m].mean():.1f} N, mean |torque| {np.abs(s['torque'][m]).mean():.1f} N m")  # fmt: skip
+    if sc.approximation:
+        click.echo(f"note: {sc.approximation}")
+    click.echo(f"wrote {out} and {out.with_suffix('.json')}")
