@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -32,7 +33,17 @@ class PlanarRates:
     omega_z: float
 
 
+@lru_cache(maxsize=256)
 def _planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
+    """Planar rates in the internal frame; cached (the controller asks for the same command every
+    cycle), so the arrays are read-only."""
+    res = _planar_uncached(geom, cmd)
+    for a in (res.psi, res.theta_dot):
+        a.flags.writeable = False
+    return res
+
+
+def _planar_uncached(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     cap = cmd.cap(geom.theta_dot_max)
     p = geom.wheel_positions
     x, y = p[:, 0], p[:, 1]

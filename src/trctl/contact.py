@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _frame
+from . import _frame, _kernel
 from .ackermann import _planar_internal
 from .geometry import RoverGeometry
 from .kinematics import ON_BOGIE, SIDE, chain, contact_axes, known_motion, wheel_velocity
@@ -64,6 +64,20 @@ def sanitized(s: RoverState) -> RoverState:
 def _contact_internal(
     geom: RoverGeometry, s: RoverState, v_body: np.ndarray, fallback: np.ndarray, min_speed: float
 ) -> ContactAngles:
+    if not _kernel.AVAILABLE:
+        return _contact_numpy(geom, s, v_body, fallback, min_speed)
+    L, lim = _kernel.link_table(geom)
+    eta, failed = _kernel.contact_kernel(
+        s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(v_body, dtype=float),
+        np.ascontiguousarray(fallback, dtype=float), float(min_speed), L, lim,
+    )  # fmt: skip
+    return ContactAngles(eta, failed)
+
+
+def _contact_numpy(
+    geom: RoverGeometry, s: RoverState, v_body: np.ndarray, fallback: np.ndarray, min_speed: float
+) -> ContactAngles:
+    """The vectorised numpy reference of the contact-angle path (the compiled kernel must agree)."""
     ok = input_valid(geom, s)
     s0 = sanitized(s)
     ch = chain(geom, s0.beta, s0.rho)
@@ -82,8 +96,11 @@ def _contact_internal(
 
 
 def _fallback_internal(geom: RoverGeometry, fallback: np.ndarray | float, n: int) -> np.ndarray:
+    if isinstance(fallback, float | int) and math.isfinite(fallback):
+        return np.full((n, 6), -float(fallback) if geom.reversed else float(fallback))
     f = np.broadcast_to(np.asarray(fallback, dtype=float), (n, 6))
-    f = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)
+    if not np.isfinite(f).all():  # a NaN fallback must not leak out as an estimate
+        f = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)
     return _frame.wheels_in(geom, f, odd=True)
 
 

@@ -3,7 +3,8 @@
 Step (1): for each wheel i, put it at the cap (``theta_dot_i = sigma_i theta_dot_max``) and solve its
 own x-row and z-row (``kinematics.rows``) for the body motion: (xdot, zdot) straight (omega_z = 0,
 eq 76), (omega_z, zdot) with xdot = r omega_z on arcs (eq 77). The 2x2 determinant is cos(psi_i)
-straight and vanishes on arcs only when the ICR lies on the wheel, so nothing divides by a_i2 (the
+straight; on arcs it vanishes only where the wheel would roll perpendicular to its own motion about
+the ICR (for a wheel steered along its arc: the ICR on the wheel). Nothing divides by a_i2 (the
 paper's c_i, d_i, e_i route gives the same numbers otherwise). Step (2): all six rates from that motion.
 
 The paper picks the candidate with the smallest |xdot| (|omega_z| on arcs). With the flat-ground
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _frame
+from . import _frame, _kernel
 from .ackermann import _planar_internal
 from .contact import input_valid, sanitized
 from .geometry import RoverGeometry
@@ -100,7 +101,20 @@ def _solve_candidates(
     return xdot, zdot, wz, valid
 
 
+def _rates_kernel(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+    planar = _planar_internal(geom, cmd)
+    L, lim = _kernel.link_table(geom)
+    out = _kernel.rates_kernel(
+        s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(eta, dtype=float),
+        L, lim, geom.R_w, cmd.cap(geom.theta_dot_max), cmd.is_straight,
+        0.0 if cmd.is_straight else cmd.radius, float(cmd.direction),
+        np.sign(planar.theta_dot), planar.theta_dot, planar.xdot, planar.omega_z,
+    )  # fmt: skip
+    return WheelRates(*out)
+
+
 def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+    """The vectorised numpy reference of steps (1)-(2) and rules 1-4 (the compiled kernel must agree)."""
     n = s.n
     cap = cmd.cap(geom.theta_dot_max)
     Rw = geom.R_w
@@ -147,7 +161,8 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
         k[scaled] = np.argmax(np.abs(td[scaled]), axis=1)
 
     fallback = ~ok_in.all(axis=1) | ~any_valid | ~np.isfinite(td).all(axis=1)
-    failed = ~ok_in | eta_bad | (~any_valid)[:, None]
+    # bad inputs flag their own wheels; with good inputs but no valid candidate, all six failed
+    failed = ~ok_in | eta_bad | (~any_valid & ok_in.all(axis=1))[:, None]
     if fallback.any():  # rule 4
         td[fallback] = planar.theta_dot
         xd[fallback] = planar.xdot
@@ -207,6 +222,8 @@ def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: Dr
     e = _frame.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
     if c.is_turn_in_place:
         return _out(geom, _turn_in_place(geom, s.n, c))
+    if _kernel.AVAILABLE:
+        return _out(geom, _rates_kernel(geom, s, e, c))
     parts = [
         _rates_block(geom, s.take(slice(a, a + _CHUNK)), e[a : a + _CHUNK], c) for a in range(0, s.n, _CHUNK)
     ]
