@@ -23,7 +23,16 @@ import numpy as np
 
 from ..geometry import WHEEL_NAMES
 
-__all__ = ["GROUPS", "PAPER_FIG12", "Comparison", "compare_runs", "format_table", "plot_cdfs", "compare", "simulate"]
+__all__ = [
+    "GROUPS",
+    "PAPER_FIG12",
+    "Comparison",
+    "compare_runs",
+    "format_table",
+    "plot_cdfs",
+    "compare",
+    "simulate",
+]
 
 GROUPS = {"all": [0, 1, 2, 3, 4, 5], "front": [0, 1], "middle": [2, 3], "rear": [4, 5]}
 
@@ -145,7 +154,8 @@ def format_table(c: Comparison, paper: bool = True) -> str:
         p = PAPER_FIG12[gname]
         lines.append(
             f"{gname:<7} {v['load_off']:9.1f} {v['load_on']:8.1f} {100 * v['load_reduction']:6.1f}% "
-            f"{p[2]:5.1f}% | {v['torque_off']:10.1f} {v['torque_on']:7.1f} {100 * v['torque_reduction']:6.1f}% "
+            f"{p[2]:5.1f}% | {v['torque_off']:10.1f} {v['torque_on']:7.1f} "
+            f"{100 * v['torque_reduction']:6.1f}% "
             f"{p[5]:5.1f}%"
         )
     lines.append("per wheel   " + " ".join(f"{n:>7}" for n in WHEEL_NAMES))
@@ -172,7 +182,10 @@ def plot_cdfs(off: list, on: list, out_dir: Path, wheel: int = 5) -> list[Path]:
     import matplotlib.pyplot as plt
 
     paths = []
-    for key, fig_no, unit, what in (("resultant", 10, "N", "resultant load"), ("torque", 11, "N m", "drive torque")):
+    for key, fig_no, unit, what in (
+        ("resultant", 10, "N", "resultant load"),
+        ("torque", 11, "N m", "drive torque"),
+    ):
         fig, ax = plt.subplots(figsize=(5, 3.5))
         for res, col, lab in ((off, "red", "TRCTL off"), (on, "green", "TRCTL on")):
             v = np.sort(_pool(res, key)[:, wheel])
@@ -215,13 +228,22 @@ def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_sc
     return compare_runs(off, on, scenario, g.R_w), off, on
 
 
+_PLANTS = click.Choice(["scarecrow", "curiosity"])
+
+
 @click.command("compare")
 @click.option("--scenario", default="complex-terrain", show_default=True, help="Scenario name.")
-@click.option("--runs", default=3, show_default=True, type=click.IntRange(1, 20), help="Runs each, off and on.")
-@click.option("--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"]))
+@click.option(
+    "--runs", default=3, show_default=True, type=click.IntRange(1, 20), help="Runs each, off and on."
+)
+@click.option(
+    "--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"])
+)
 @click.option("--length-scale", default=1.0, show_default=True, type=click.FloatRange(0.05, 1.0),
               help="Shorten the drive (quick looks).")  # fmt: skip
-@click.option("--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False))
+@click.option(
+    "--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False)
+)
 def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
     """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
     from ..sim.scenarios import scenario_names
@@ -241,9 +263,13 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
 @click.option("--scenario", required=True, help="Scenario name (trctl.sim.scenarios).")
 @click.option("--trctl/--no-trctl", "trctl_on", default=True, show_default=True)
 @click.option("--wheelie/--no-wheelie", default=True, show_default=True, help="Wheelie suppression.")
-@click.option("--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"]))
+@click.option(
+    "--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"])
+)
 @click.option("--run", "run_idx", default=0, show_default=True, type=int, help="Seeded run index.")
-@click.option("--out", "out_path", default="telemetry.npz", show_default=True, type=click.Path(dir_okay=False))
+@click.option(
+    "--out", "out_path", default="telemetry.npz", show_default=True, type=click.Path(dir_okay=False)
+)
 def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, out_path: str) -> None:
     """Run one scenario on the physics testbed and write its telemetry (NumPy .npz, one array per
     signal; SI units, trctl frames) plus a JSON step summary beside it."""
@@ -260,8 +286,9 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
                                                     "steps": r.steps}, indent=1, default=float))  # fmt: skip
     s = r.samples
     m = s["driving"]
-    click.echo(f"{sc.name}: {p.time:.1f} s simulated, {len(r.steps)} step(s), mean load "
-               f"{s['resultant'][m].mean():.1f} N, mean |torque| {np.abs(s['torque'][m]).mean():.1f} N m")  # fmt: skip
+    load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()
+    click.echo(f"{sc.name}: {p.time:.1f} s simulated, {len(r.steps)} step(s), mean load {load:.1f} N, "
+               f"mean |torque| {torque:.1f} N m")  # fmt: skip
     if sc.approximation:
         click.echo(f"note: {sc.approximation}")
     click.echo(f"wrote {out} and {out.with_suffix('.json')}")

@@ -163,13 +163,17 @@ class _Driver:
             return True
         return abs(abs(cmd.radius) - self.g.Y_om) >= self.o.icr_middle_threshold
 
-    def __call__(self, s: Sensors, cmd: DriveCommand) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[bool]]:
+    def __call__(
+        self, s: Sensors, cmd: DriveCommand
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[bool]]:
         p = planar_rates(self.g, cmd)
         flags = [False, False, False, False]
         eta = np.full(6, np.nan)
         if not self.uses_trctl(cmd):
             return p.theta_dot, p.psi, eta, flags
-        st = RoverState(omega=s.omega, beta=s.beta, beta_dot=s.beta_dot, rho=s.rho, rho_dot=s.rho_dot, psi=s.psi)
+        st = RoverState(
+            omega=s.omega, beta=s.beta, beta_dot=s.beta_dot, rho=s.rho, rho_dot=s.rho_dot, psi=s.psi
+        )
         ca = contact_angles(self.g, st, cmd, fallback=self.eta_last)
         self.eta_last = ca.eta[0]
         w = wheel_rates(self.g, st, ca.eta, cmd)
@@ -283,7 +287,8 @@ def run_drive(
         if isinstance(prim, Waypoint):
             nxt = _plan_waypoint(s, prim) if wp_steps < prim.max_steps else None
             if nxt is None:
-                steps.append({"kind": "waypoint", "goal": [prim.x, prim.y], "reached": wp_steps < prim.max_steps,
+                steps.append({"kind": "waypoint", "goal": [prim.x, prim.y],
+                              "reached": wp_steps < prim.max_steps,
                               "error": float(math.hypot(prim.x - s.position[0], prim.y - s.position[1])),
                               "n_arcs": wp_steps})  # fmt: skip
                 queue.pop(0)

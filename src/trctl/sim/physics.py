@@ -108,8 +108,8 @@ class PlantConfig:
     drive_torque_limit: float = 250.0  # N m at the wheel
     drive_rate_error: float = 0.1  # rate error at the torque limit, fraction of theta_dot_max
     wheel_armature: float = 10.0  # kg m^2, reflected motor inertia
-    steer_kp: float = 4000.0  # N m / rad
-    steer_torque_limit: float = 400.0
+    steer_kp: float = 20000.0  # N m / rad
+    steer_torque_limit: float = 800.0
     suspension_damping: float = 5.0  # N m s / rad
     suspension_frictionloss: float = 1.0  # N m
     friction: float = 0.8
@@ -168,7 +168,9 @@ class PlantConfig:
 
     def current(self, torque: np.ndarray) -> np.ndarray:
         """Estimated drive-motor current (A) from the wheel torque (N m): documented motor model."""
-        return np.abs(torque) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
+        return (
+            np.abs(torque) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
+        )
 
 
 # ---------------------------------------------------------------------------------------------- terrain
@@ -176,7 +178,8 @@ class PlantConfig:
 class SurfacePatch:
     """A piece of MuJoCo ground in trctl world axes (conventions §10: z down, h up).
 
-    ``kind``: ``"plane"`` (``h = centre[2] + gradient . ((x, y) - centre[:2])``), ``"hfield"`` (``heights`` (ny, nx) elevations h over ``bounds``), ``"sphere"``,
+    ``kind``: ``"plane"`` (``h = centre[2] + gradient . ((x, y) - centre[:2])``), ``"hfield"``
+    (``heights`` (ny, nx) elevations h over ``bounds``), ``"sphere"``,
     ``"ellipsoid"``, ``"box"`` (``centre`` (x, y, h) and ``size`` half-extents, ``yaw`` rad).
     ``friction`` is the sliding coefficient; ``soft`` marks the compliant sand approximation.
     """
@@ -193,7 +196,9 @@ class SurfacePatch:
     label: str = ""
 
 
-def patches_from_terrain(terrain: Any, *, resolution: float = 0.02, soft_below: float = 0.7) -> list[SurfacePatch]:
+def patches_from_terrain(
+    terrain: Any, *, resolution: float = 0.02, soft_below: float = 0.7
+) -> list[SurfacePatch]:
     """MuJoCo ground for a ``trctl.terrain.Terrain`` (conventions §10).
 
     Flat and planar bases become (tilted) planes, other bases (strips: bumps, steps, ramps; profiles)
@@ -235,7 +240,8 @@ def patches_from_terrain(terrain: Any, *, resolution: float = 0.02, soft_below: 
         cx, cy = f.center
         hb = float(base.height(np.array(cx), np.array(cy)))
         if f.kind in ("hemisphere", "cap"):
-            out.append(SurfacePatch("sphere", friction=max(f.friction, mu), centre=(cx, cy, hb + f.sphere_center_elevation),
+            zc = hb + f.sphere_center_elevation
+            out.append(SurfacePatch("sphere", friction=max(f.friction, mu), centre=(cx, cy, zc),
                                     size=(f.sphere_radius,), label=f.kind))  # fmt: skip
         elif f.kind == "tile":
             t = 0.05
@@ -299,7 +305,9 @@ def _surface_xml(patches: list[SurfacePatch], cfg: PlantConfig) -> tuple[str, st
             cx, cy, ch = p.centre
             pos = _fmt(to_mujoco([cx, cy, -ch]))
             quat = f'euler="0 0 {-math.degrees(p.yaw):.9g}"'  # trctl yaw about z-down = -yaw about MuJoCo z
-            rgba = {"tile": ".6 .6 .62 1", "cap": ".45 .35 .3 1", "hemisphere": ".8 .8 .85 1"}.get(p.label, ".8 .7 .5 1")
+            rgba = {"tile": ".6 .6 .62 1", "cap": ".45 .35 .3 1", "hemisphere": ".8 .8 .85 1"}.get(
+                p.label, ".8 .7 .5 1"
+            )
             geoms.append(
                 f'<geom name="{name}" type="{p.kind}" size="{_fmt(p.size)}" pos="{pos}" {quat} '
                 f'{common} rgba="{rgba}"/>'
@@ -388,13 +396,13 @@ def build_mjcf(
             f'conaffinity="0" rgba=".9 .9 .9 1"/>'
             f'<geom type="capsule" fromto="0 0 0 {_fmt(DB)}" size="0.04" contype="0" conaffinity="0" '
             f'rgba=".9 .9 .9 1"/>'
-            f'{wheel(iF, DA)}'
+            f"{wheel(iF, DA)}"
             f'<body name="bogie_{L}" pos="{_fmt(DB)}">'
             f'<inertial pos="0 0 0" mass="{cfg.bogie_mass:.6g}" diaginertia="0.4 0.4 0.05"/>'
             f'<joint name="bogie_{L}" type="hinge" axis="0 -1 0" {rng_r} {susp}/>'
             f'<geom type="capsule" fromto="{_fmt(BA3 * [1, 0, 1])} {_fmt(BA5 * [1, 0, 1])}" size="0.035" '
             f'contype="0" conaffinity="0" rgba=".9 .9 .9 1"/>'
-            f'{wheel(iM, BA3)}{wheel(iR, BA5)}</body></body>'
+            f"{wheel(iM, BA3)}{wheel(iR, BA5)}</body></body>"
         )
 
     assets, ground, hdata = _surface_xml(patches, cfg)
@@ -430,7 +438,7 @@ def build_mjcf(
 </body>
 </worldbody>
 <equality><joint name="differential" joint1="rocker_r" joint2="rocker_l" polycoef="0 -1 0 0 0"
-  solref="0.005 1"/></equality>
+  solref="{2 * cfg.timestep:.6g} 1" solimp="0.99 0.999 0.001"/></equality>
 <actuator>
 {drive}
 {steer}
@@ -653,7 +661,9 @@ class Plant:
         n = d.ncon
         if n == 0:
             return False
-        return bool(np.any((d.contact.geom1[:n] == self._chassis_geom) | (d.contact.geom2[:n] == self._chassis_geom)))
+        return bool(
+            np.any((d.contact.geom1[:n] == self._chassis_geom) | (d.contact.geom2[:n] == self._chassis_geom))
+        )
 
     def sensors(self) -> Sensors:
         """Read one sample (noise from the plant's seeded generator)."""

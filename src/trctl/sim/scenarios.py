@@ -67,45 +67,122 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("flat-straight", 1, "3 m straight on flat ground", ("flat", {}), _arc(3.0)),
         Scenario("flat-shallow-arc", 1, "3 m arc turning 10 deg (r 17 m)", ("flat", {}), _arc(3.0, 10.0)),
         Scenario("flat-medium-arc", 1, "3 m arc turning 45 deg (r 3.8 m)", ("flat", {}), _arc(3.0, 45.0)),
-        Scenario("flat-turn-in-place", 1, "turn in place by 45 deg", ("flat", {}),
-                 lambda g: [TurnInPlace(_D(45.0))]),
+        Scenario(
+            "flat-turn-in-place",
+            1,
+            "turn in place by 45 deg",
+            ("flat", {}),
+            lambda g: [TurnInPlace(_D(45.0))],
+        ),
         Scenario("dome-straight", 1, "RF over the 15 cm dome, 3 m straight", ("dome", {}), _arc(3.0)),
-        Scenario("dome-shallow-arc", 1, "LF over the dome on a 10 deg arc", ("dome", {"wheel": "LF"}),
-                 _arc(3.0, 10.0)),
+        Scenario(
+            "dome-shallow-arc",
+            1,
+            "LF over the dome on a 10 deg arc",
+            ("dome", {"wheel": "LF"}),
+            _arc(3.0, 10.0),
+        ),
         # 2-4. sand (approximate) and the sandbag bump
-        Scenario("sand-dune", 2, "all wheels over a 0.3 m, 3 m long sand dune", ("bump", {"height": 0.3,
-                 "length": 3.0, "friction": 0.55}), _arc(6.0), approximation=_SAND),
-        Scenario("sand-dune-left", 2, "left wheels only over a sand dune", ("bump", {"height": 0.3,
-                 "length": 3.0, "wheel": "LM", "width": 0.8, "friction": 0.55}), _arc(6.0),
-                 approximation=_SAND),
-        Scenario("sand-incline-up", 3, "up a 15 deg sand incline", ("slope", {"angle_deg": 15.0,
-                 "direction": "up", "friction": 0.6}), _arc(2.0), approximation=_SAND),
-        Scenario("sand-incline-down", 3, "down a 15 deg sand incline", ("slope", {"angle_deg": 15.0,
-                 "direction": "down", "friction": 0.6}), _arc(2.0), approximation=_SAND),
-        Scenario("speed-bump", 4, "over a 10 cm sandbag speed bump", ("bump", {"height": 0.1,
-                 "length": 0.8, "friction": 0.8}), _arc(4.0)),
+        Scenario(
+            "sand-dune",
+            2,
+            "all wheels over a 0.3 m, 3 m long sand dune",
+            ("bump", {"height": 0.3, "length": 3.0, "friction": 0.55}),
+            _arc(6.0),
+            approximation=_SAND,
+        ),
+        Scenario(
+            "sand-dune-left",
+            2,
+            "left wheels only over a sand dune",
+            ("bump", {"height": 0.3, "length": 3.0, "wheel": "LM", "width": 0.8, "friction": 0.55}),
+            _arc(6.0),
+            approximation=_SAND,
+        ),
+        Scenario(
+            "sand-incline-up",
+            3,
+            "up a 15 deg sand incline",
+            ("slope", {"angle_deg": 15.0, "direction": "up", "friction": 0.6}),
+            _arc(2.0),
+            approximation=_SAND,
+        ),
+        Scenario(
+            "sand-incline-down",
+            3,
+            "down a 15 deg sand incline",
+            ("slope", {"angle_deg": 15.0, "direction": "down", "friction": 0.6}),
+            _arc(2.0),
+            approximation=_SAND,
+        ),
+        Scenario(
+            "speed-bump",
+            4,
+            "over a 10 cm sandbag speed bump",
+            ("bump", {"height": 0.1, "length": 0.8, "friction": 0.8}),
+            _arc(4.0),
+        ),
         # 5-6. slopes and the rigid ramp
-        Scenario("slope-up-20", 5, "up a 20 deg slope", ("slope", {"angle_deg": 20.0, "direction": "up"}),
-                 _arc(2.0)),
-        Scenario("slope-down-20", 5, "down a 20 deg slope", ("slope", {"angle_deg": 20.0,
-                 "direction": "down"}), _arc(2.0)),
-        Scenario("slope-across-20", 5, "across a 20 deg slope", ("slope", {"angle_deg": 20.0,
-                 "direction": "across"}), _arc(2.0)),
+        Scenario(
+            "slope-up-20",
+            5,
+            "up a 20 deg slope",
+            ("slope", {"angle_deg": 20.0, "direction": "up"}),
+            _arc(2.0),
+        ),
+        Scenario(
+            "slope-down-20",
+            5,
+            "down a 20 deg slope",
+            ("slope", {"angle_deg": 20.0, "direction": "down"}),
+            _arc(2.0),
+        ),
+        Scenario(
+            "slope-across-20",
+            5,
+            "across a 20 deg slope",
+            ("slope", {"angle_deg": 20.0, "direction": "across"}),
+            _arc(2.0),
+        ),
         Scenario("ramp-9", 6, "up, over and down the 9 deg rigid ramp", ("ramp", {}), _arc(6.5)),
-        Scenario("ramp-9-backward", 6, "the 9 deg ramp driven backward", ("ramp", {"ahead": -7.5}),
-                 _arc(-6.5)),
+        Scenario(
+            "ramp-9-backward", 6, "the 9 deg ramp driven backward", ("ramp", {"ahead": -7.5}), _arc(-6.5)
+        ),
         # 7. high-level go-to-waypoint
-        Scenario("waypoint", 7, "go to (4, 1.5) m through a rock field", ("rocks", {"n": 15,
-                 "area": (1.5, 4.0, -2.0, 3.0)}), lambda g: [Waypoint(4.0, 1.5)]),
+        Scenario(
+            "waypoint",
+            7,
+            "go to (4, 1.5) m through a rock field",
+            ("rocks", {"n": 15, "area": (1.5, 4.0, -2.0, 3.0)}),
+            lambda g: [Waypoint(4.0, 1.5)],
+        ),
         # 9. a disabled wheel
-        Scenario("disabled-wheel", 9, "RR drive locked (dragged), 3 m over the dome", ("dome", {}), _arc(3.0),
-                 disabled_wheel=(5, "locked")),
+        Scenario(
+            "disabled-wheel",
+            9,
+            "RR drive locked (dragged), 3 m over the dome",
+            ("dome", {}),
+            _arc(3.0),
+            disabled_wheel=(5, "locked"),
+        ),
         # 10. the complex terrain course (Fig. 9)
-        Scenario("complex-terrain", 10, "10 m arc over 18 high-friction tiles with embedded rocks",
-                 ("complex", {}), _arc(10.0, 5.0), tiles_only=True),
+        Scenario(
+            "complex-terrain",
+            10,
+            "10 m arc over 18 high-friction tiles with embedded rocks",
+            ("complex", {}),
+            _arc(10.0, 5.0),
+            tiles_only=True,
+        ),
         # Fig. 13: the LM wheelie configuration
-        Scenario("wheelie", 10, "LF against an embedded rock while LM crests a rock and LR is on flat "
-                 "ground (Fig. 13)", ("flat", {}), _arc(2.0), config={"wheelie": True}),
+        Scenario(
+            "wheelie",
+            10,
+            "LF against an embedded rock while LM crests a rock and LR is on flat ground (Fig. 13)",
+            ("flat", {}),
+            _arc(2.0),
+            config={"wheelie": True},
+        ),
     ]  # fmt: skip
 }
 
@@ -132,7 +209,9 @@ def wheelie_terrain(geom: RoverGeometry, lf_rock: float = 0.22, lm_rock: float =
         T.Feature(kind="cap", center=(p[0, 0] + R + 0.10, p[0, 1]), radius=0.30, height=lf_rock),
         T.Feature(kind="cap", center=(p[2, 0] - 0.05, p[2, 1]), radius=0.30, height=lm_rock),
     )
-    return T.Composite(base=T.Flat(), items=items, friction=1.0, bounds=(-3.0, 5.0, -3.0, 3.0), name="wheelie")
+    return T.Composite(
+        base=T.Flat(), items=items, friction=1.0, bounds=(-3.0, 5.0, -3.0, 3.0), name="wheelie"
+    )
 
 
 def run_scenario(
@@ -158,7 +237,7 @@ def run_scenario(
     else:
         terr = sc.make_terrain(g)
     rng = np.random.default_rng(1000 + run)
-    dx, dy = (rng.uniform(-0.02, 0.02, 2) if run else (0.0, 0.0))
+    dx, dy = rng.uniform(-0.02, 0.02, 2) if run else (0.0, 0.0)
     dyaw = float(rng.uniform(-_D(0.3), _D(0.3))) if run else 0.0
     p = Plant(g, cfg, patches_from_terrain(terr), seed=run, terrain=terr)
     p.place(float(dx), float(dy), dyaw)
@@ -171,8 +250,10 @@ def run_scenario(
                 for a in plan]  # fmt: skip
     o = options or DriveOptions(trctl=trctl, wheelie=wheelie)
     res = run_drive(p, plan, o, progress=progress)
-    res.samples["tile_zone"] = _tile_zone(terr, res.samples["position"]) if sc.tiles_only else np.ones(
-        res.samples["t"].shape, dtype=bool
+    res.samples["tile_zone"] = (
+        _tile_zone(terr, res.samples["position"])
+        if sc.tiles_only
+        else np.ones(res.samples["t"].shape, dtype=bool)
     )
     return res, p
 

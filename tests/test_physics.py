@@ -1,0 +1,158 @@
+"""Physics testbed (issue 5): frames at the MuJoCo boundary, settling, differential, rate tracking,
+determinism, a complex-terrain smoke run."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from trctl import RoverGeometry  # noqa: E402
+from trctl.sim.drive import Arc, DriveOptions, run_drive  # noqa: E402
+from trctl.sim.physics import Plant, PlantConfig, SurfacePatch, from_mujoco, rotation_from_mujoco  # noqa: E402
+
+G = RoverGeometry.preset("curiosity")
+
+
+@pytest.fixture(scope="module")
+def settled() -> Plant:
+    p = Plant(G)
+    p.place()
+    p.settle(3.0)
+    return p
+
+
+def test_frame_boundary_maps_z_up_to_z_down():
+    # MuJoCo (x, y, z) = trctl (x, -y, -z): up in MuJoCo is -z (up) in trctl, MuJoCo's left is trctl -y
+    assert np.allclose(from_mujoco([1.0, 2.0, 3.0]), [1.0, -2.0, -3.0])
+    # a MuJoCo yaw to the left (about +z) is a trctl yaw to the left: negative about z-down
+    a = 0.3
+    Rz = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    R = rotation_from_mujoco(Rz)
+    assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(-a)
+
+
+@pytest.mark.parametrize("cfg", [PlantConfig.preset("scarecrow"), PlantConfig.preset("curiosity")])
+def test_settles_on_flat_with_all_six_wheels_loaded_and_weight_carried(cfg):
+    p = Plant(G, cfg)
+    p.place()
+    p.settle(3.0)
+    s = p.sensors()
+    W = cfg.mass * cfg.gravity
+    assert np.all(s.normal_force > 0.05 * W / 6)
+    assert s.normal_force.sum() == pytest.approx(W, rel=0.01)
+    # a soft equality constraint: held to well under 0.1 deg
+    assert s.rocker_right == pytest.approx(-s.beta, abs=math.radians(0.05))
+    assert abs(s.pitch) < math.radians(0.2) and abs(s.roll) < math.radians(0.2)
+
+
+def test_positive_beta_in_trctl_convention_raises_lf_in_mujoco(settled):
+    p = Plant(G, patches=[SurfacePatch("plane")])
+    p.place()
+    p.data.qpos[p._q_rk[0]] = 0.1  # beta = +0.1
+    p.data.qpos[p._q_rk[1]] = -0.1  # differential
+    p._mj.mj_forward(p.model, p.data)
+    c = p.wheel_centres()  # trctl world axes, z down
+    assert c[0, 2] < -G.R_w - 0.05  # LF up
+    assert c[1, 2] > -G.R_w + 0.05  # RF down
+    s = p.sensors()
+    assert s.beta == pytest.approx(0.1) and s.rocker_right == pytest.approx(-0.1)
+
+
+def test_positive_rho_raises_middle_wheel_and_positive_psi_steers_right():
+    p = Plant(G)
+    p.place()
+    p.data.qpos[p._q_bg[0]] = 0.1
+    p._mj.mj_forward(p.model, p.data)
+    c = p.wheel_centres()
+    assert c[2, 2] < c[4, 2]  # LM above LR (z down)
+    p.place()
+    p.command(np.zeros(6), np.array([0.3, 0.3, 0, 0, 0, 0]))
+    p.step(500)
+    s = p.sensors()
+    assert s.psi[0] == pytest.approx(0.3, abs=0.01)
+    # wheel LF's rolling axis x now points toward +y (right), measured in MuJoCo and converted
+    b = p._mj.mj_name2id(p.model, p._mj.mjtObj.mjOBJ_BODY, "wheel_lf")
+    x_axis = from_mujoco(p.data.xmat[b].reshape(3, 3)[:, 0])
+    assert x_axis[1] > 0.25
+
+
+def test_gyro_reports_right_turn_as_positive_omega_z_in_body_axes():
+    p = Plant(G)
+    p.place()
+    p.data.qvel[5] = -0.2  # MuJoCo yaw rate about its +z (up) = a right turn seen from above
+    s = p.sensors()
+    assert s.omega[2] == pytest.approx(0.2)
+
+
+def test_straight_drive_on_flat_tracks_commanded_rates_with_slip_under_one_percent():
+    p = Plant(G)
+    p.place()
+    p.settle(1.0)
+    r = run_drive(p, [Arc(1.0)], DriveOptions(trctl=False))
+    s = r.samples
+    m = s["driving"]
+    rate = s["wheel_rate"][m][len(s["t"][m]) // 4 :]
+    assert np.allclose(rate, G.theta_dot_max, rtol=0.01)
+    idx = np.flatnonzero(m)
+    dist = np.linalg.norm(s["position"][idx[-1], :2] - s["position"][idx[0], :2])
+    wheel = np.trapezoid(s["wheel_rate"][idx], s["t"][idx], axis=0) * G.R_w
+    slip = 1.0 - dist / wheel
+    assert np.all(np.abs(slip) < 0.01), slip
+    assert abs(s["yaw"][idx[-1]]) < math.radians(0.1)
+
+
+def test_forward_command_moves_the_rover_forward_in_trctl_world_x():
+    p = Plant(G)
+    p.place()
+    p.settle(0.5)
+    p.command(np.full(6, G.theta_dot_max), np.zeros(6))
+    p.step(1000)
+    s = p.sensors()
+    assert s.position[0] > 0.1
+    assert s.velocity[0] > 0.9 * G.R_w * G.theta_dot_max
+    assert np.all(s.wheel_rate > 0)
+
+
+def test_same_seed_gives_identical_numbers_and_noise_depends_on_seed():
+    cfg = PlantConfig(gyro_noise=1e-3, angle_noise=1e-4)
+    out = []
+    for seed in (3, 3, 4):
+        p = Plant(G, cfg, seed=seed)
+        p.place()
+        p.settle(0.5)
+        r = run_drive(p, [Arc(0.3)], DriveOptions(trctl=True))
+        out.append((r.samples["resultant"].copy(), r.samples["torque"].copy()))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    assert not np.array_equal(out[0][1], out[2][1])
+
+
+def test_bad_config_and_reversed_geometry_are_refused_clearly():
+    with pytest.raises(ValueError, match="timestep"):
+        PlantConfig(timestep=0.05).validate()
+    with pytest.raises(ValueError, match="mass"):
+        PlantConfig(mass=float("nan")).validate()
+    with pytest.raises(ValueError, match="reversed"):
+        Plant(RoverGeometry.preset("osr"))
+    p = Plant(G)
+    p.place()
+    p.command(np.full(6, 0.1), None)
+    p.command(np.array([np.nan, 0.2, 0.2, 0.2, 0.2, 0.2]), None)  # NaN held at the previous value
+    assert p.data.ctrl[0] == pytest.approx(0.1)
+
+
+def test_complex_terrain_smoke_run_trctl_lowers_leading_wheel_torque():
+    from trctl.sim.scenarios import run_scenario
+
+    res = {}
+    for on in (False, True):
+        r, _ = run_scenario("complex-terrain", trctl=on, length_scale=0.3)
+        s = r.samples
+        m = s["driving"] & s["tile_zone"]
+        assert m.sum() > 100 and np.isfinite(s["resultant"][m]).all()
+        assert not any(st["timeout"] for st in r.steps)
+        res[on] = np.abs(s["torque"][m]).mean(axis=0)
+    assert res[True][[0, 1]].mean() < res[False][[0, 1]].mean()
