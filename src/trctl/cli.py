@@ -94,14 +94,48 @@ def _lf_climb_state(g, p, slope_deg: float):
 
 @main.command()
 @with_geometry
-@click.option("--radius", default=math.inf, show_default=True, type=float,
-              help="Signed turn radius, m (inf straight).")  # fmt: skip
-def demo(preset: str, geometry_file: str | None, radius: float) -> None:
-    """Canned example: the left-front wheel climbs a rock; contact angles and TRCTL vs planar rates."""
+@click.option(
+    "--radius",
+    default=math.inf,
+    show_default=True,
+    type=float,
+    help="Signed turn radius, m (inf straight), of the --quick example.",
+)
+@click.option("--quick", is_flag=True, help="Only the instant kinematic example (LF climbing a rock).")
+@click.option(
+    "--runs",
+    default=2,
+    show_default=True,
+    type=click.IntRange(1, 10),
+    help="Physics runs each with TRCTL off and on.",
+)
+@click.option("--out", "out_dir", default="trctl-demo", show_default=True, type=click.Path(file_okay=False),
+              help="Where the CDF plots and JSON go.")  # fmt: skip
+def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, runs: int, out_dir: str) -> None:
+    """The complex-terrain course (paper Fig. 9) on the MuJoCo testbed, TRCTL off vs on: the Fig. 12-style
+    table (about a minute). ``--quick``: the kinematic example of LF climbing a rock."""
     from . import DriveCommand, contact_angles, planar_rates, wheel_rates
     from .geometry import WHEEL_NAMES
 
     g = _geometry(preset, geometry_file)
+    if not quick:
+        import json
+        from pathlib import Path
+
+        from .analysis.compare import format_table, plot_cdfs, run_comparison
+
+        if g.reversed:
+            raise click.ClickException("the physics testbed does not support reversed rovers; use --quick")
+        click.echo(f"complex terrain: 10 m arc over 18 rock tiles, {g.name} geometry, Scarecrow plant, "
+                   f"{runs} run(s) each with TRCTL off and on")  # fmt: skip
+        c, off, on = run_comparison("complex-terrain", runs, geom=g)
+        click.echo(format_table(c))
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        plot_cdfs(off, on, out)
+        (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=1, default=float))
+        click.echo(f"plots and JSON in {out}/")
+        return
     cmd = DriveCommand(radius, 1)
     p = planar_rates(g, cmd)
     st = _lf_climb_state(g, p, slope_deg=30.0)
