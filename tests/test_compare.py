@@ -1,0 +1,44 @@
+"""Fig. 12 metrics of trctl.analysis.compare on synthetic drive results (no physics: fast)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from trctl.analysis.compare import PAPER_FIG12, compare_runs, format_table
+from trctl.sim.drive import DriveOptions, DriveResult
+
+
+def _result(load: np.ndarray, torque: np.ndarray, n: int = 200, speed: float = 0.04) -> DriveResult:
+    t = np.arange(n) * 0.0625
+    pos = np.zeros((n, 3))
+    pos[:, 0] = speed * t
+    s = {
+        "t": t, "position": pos, "resultant": np.tile(load, (n, 1)), "torque": np.tile(torque, (n, 1)),
+        "wheel_rate": np.full((n, 6), speed / 0.25), "driving": np.ones(n, bool),
+        "tile_zone": np.ones(n, bool), "wheelie": np.zeros((n, 4), bool), "odometry": speed * t,
+    }  # fmt: skip
+    steps = [{"kind": "arc", "duration": float(t[-1]), "heading_error": 0.01, "timeout": False}]
+    return DriveResult(s, steps, DriveOptions(), "scarecrow", "curiosity")
+
+
+def test_group_means_and_reductions_follow_the_fig12_definition():
+    off = _result(np.array([200, 200, 150, 150, 180, 180.0]), np.array([40, -40, 20, 20, 30, 30.0]))
+    on = _result(np.array([150, 150, 150, 150, 162, 162.0]), np.array([20, 20, 20, -20, 27, 27.0]))
+    c = compare_runs([off], [on], "synthetic", 0.25)
+    assert c.groups["front"]["load_reduction"] == pytest.approx(0.25)
+    assert c.groups["middle"]["load_reduction"] == pytest.approx(0.0)
+    assert c.groups["rear"]["torque_reduction"] == pytest.approx(0.1)
+    # torque is averaged as |torque|, so a reversed sign does not cancel
+    assert c.groups["front"]["torque_off"] == pytest.approx(40.0)
+    assert c.groups["all"]["load_off"] == pytest.approx(np.mean([200, 200, 150, 150, 180, 180]))
+    assert np.allclose(c.slip_off, 0.0, atol=1e-9)
+    table = format_table(c)
+    assert "front" in table and f"{PAPER_FIG12['all'][2]:5.1f}%" in table
+
+
+def test_slip_is_one_minus_distance_over_wheel_path():
+    r = _result(np.ones(6), np.ones(6))
+    r.samples["wheel_rate"][:] = 0.04 / 0.25 / 0.9  # wheels turn 1/0.9 as far as the rover goes
+    c = compare_runs([r], [r], "synthetic", 0.25)
+    assert np.allclose(c.slip_on, 0.1, atol=1e-6)
