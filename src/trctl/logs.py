@@ -61,7 +61,7 @@ _DTYPE_NAME = {v: k for k, v in _DTYPES.items()}
 _CSV_MAGIC = "# trctl-csv 1"
 _META_KEY, _TOPIC_KEY = b"trctl.metadata", b"trctl.topic"
 _MCAP_META, _MCAP_FORMAT = "trctl", "trctl.format"
-_NONFINITE_OUT = {math.inf: "Infinity", -math.inf: "-Infinity"}
+_NONFINITE_TEXT = {"nan": '"NaN"', "inf": '"Infinity"', "-inf": '"-Infinity"'}
 _NONFINITE_IN = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 _DEFAULT_DT_NS = 125_000_000  # 8 Hz, for tables without a time column
 
@@ -263,17 +263,14 @@ def _read_csv(path: Path) -> Table:
     cols: dict[str, np.ndarray] = {}
     by_col = list(zip(*cells, strict=True)) if cells else [() for _ in names]
     for name, dt, vals in zip(names, dtypes, by_col, strict=True):
-        s = np.array(vals, dtype=str)
         try:
             if dt.kind == "b":
-                ok = (s == "0") | (s == "1")
-                if not ok.all():
-                    raise ValueError(f"{s[~ok][0]!r} is not 0 or 1")
-                a = s == "1"
-            elif dt.kind == "i":
-                a = np.array([int(v) for v in vals], dtype=np.int64)
-            else:
-                a = s.astype(np.float64) if len(s) else np.zeros(0)
+                bad = set(vals) - {"0", "1"}
+                if bad:
+                    raise ValueError(f"{sorted(bad)[0]!r} is not 0 or 1")
+                a = np.array([v == "1" for v in vals], dtype=np.bool_)
+            else:  # Python's parsers: exact for repr-precision floats, no int64 wrap-around
+                a = np.fromiter(map(float if dt.kind == "f" else int, vals), dtype=dt, count=len(vals))
         except (ValueError, OverflowError) as e:
             raise LogError(f"{path}: column {name}: bad {_DTYPE_NAME[dt]} value ({_one_line(e)})") from None
         cols[name] = a
@@ -307,12 +304,13 @@ def _mcap_schema(cols: dict[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
-def _json_values(name: str, a: np.ndarray) -> list[Any]:
-    """One column as JSON-ready Python values; non-finite floats become strings."""
-    vals = a.tolist()
-    if a.dtype.kind == "f" and not np.isfinite(a).all():
-        vals = [v if math.isfinite(v) else ("NaN" if v != v else _NONFINITE_OUT[v]) for v in vals]
-    return vals
+def _json_values(name: str, a: np.ndarray) -> list[str]:
+    """One column as JSON value texts (repr-precision floats; non-finite floats as strings)."""
+    if a.dtype.kind == "b":
+        return ["true" if v else "false" for v in a.tolist()]
+    if a.dtype.kind == "i":
+        return list(map(str, a.tolist()))
+    return [repr(v) if math.isfinite(v) else _NONFINITE_TEXT[repr(v)] for v in a.tolist()]
 
 
 def _log_times(cols: dict[str, np.ndarray], n: int) -> np.ndarray:
@@ -338,12 +336,12 @@ def _write_mcap(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str, s
     cid = w.register_channel(topic, "json", sid)
     w.add_metadata(_MCAP_META, metadata)
     w.add_metadata(_MCAP_FORMAT, {"rows": str(n)})
-    names = list(cols)
+    keys = [json.dumps(k) + ":" for k in cols]
     values = [_json_values(k, a) for k, a in cols.items()]
     times = _log_times(cols, n).tolist()
-    enc = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
+    # rows are assembled from per-column value texts: the same JSON as json.dumps, 3x faster
     for i, row in enumerate(zip(*values, strict=True) if values else ()):
-        data = enc.encode(dict(zip(names, row, strict=True))).encode()
+        data = ("{" + ",".join(map(str.__add__, keys, row)) + "}").encode()
         w.add_message(cid, log_time=times[i], data=data, publish_time=times[i], sequence=i)
     w.finish()
 
@@ -395,9 +393,10 @@ def _read_mcap(path: Path, want_topic: str | None) -> Table:
                 elif m.name == _MCAP_FORMAT:
                     rows_md = m.metadata.get("rows")
             expected = summary.statistics.channel_message_counts.get(ch.id, 0)
-            rows = [
-                json.loads(msg.data) for _, _, msg in r.iter_messages(topics=[ch.topic], log_time_order=False)
-            ]
+            msgs = [m.data for _, _, m in r.iter_messages(topics=[ch.topic], log_time_order=False)]
+            rows = json.loads(b"[" + b",".join(msgs) + b"]") if msgs else []
+            if not all(isinstance(row, dict) for row in rows):
+                raise ValueError("a message is not a JSON object")
     except LogError:
         raise
     except (McapError, OSError, ValueError, KeyError, TypeError, EOFError, AttributeError) as e:
