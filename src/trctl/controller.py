@@ -58,7 +58,6 @@ __all__ = [
     "ControllerSample",
     "DriveStep",
     "TELEMETRY_FIELDS",
-    "mean_speed_ratio",
     "step_timeout",
 ]
 
@@ -68,6 +67,7 @@ _NAN = math.nan
 _REV = [int(i) for i in REVERSED_WHEELS]
 #: Telemetry wheel suffixes in Table 1 order and their wheel index (conventions §2).
 _SUFFIX = (("lf", 0), ("lm", 2), ("lr", 4), ("rf", 1), ("rm", 3), ("rr", 5))
+_TLM_IDX = tuple(i for _, i in _SUFFIX)
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -212,19 +212,18 @@ def planar_reason(geom: RoverGeometry, step: DriveStep, params: ControllerParams
 
 
 def _speed_ratio(td: list[float], ref: list[float]) -> float:
-    """Sec. 4.3: per wheel |commanded| / |planar|, drop the slowest (a zero planar speed counts as
-    slowest), the median of the other five. Scalar twin of ``trctl.telemetry.speed_ratio``."""
-    r = sorted(abs(a) / abs(b) if b != 0.0 else -1.0 for a, b in zip(td, ref, strict=True))
-    med = r[3]  # the median of r[1:6]
-    return max(med, 0.0) if math.isfinite(med) else 0.0
-
-
-def mean_speed_ratio(columns: dict[str, np.ndarray]) -> float:
-    """Mean ``f_trctl_speed_ratio`` over the samples that drive a step (nonzero planar reference)."""
-    ack = np.column_stack([np.asarray(columns[f"f_wheel_rate_ack_{s}"], float) for s, _ in _SUFFIX])
-    driving = (ack != 0).any(axis=1)
-    sr = np.asarray(columns["f_trctl_speed_ratio"], float)[driving]
-    return float(sr.mean()) if sr.size else math.nan
+    """Sec. 4.3 for one sample, unclipped: per wheel |commanded| / |planar|, the slowest commanded wheel
+    dropped (a zero planar speed counts as slowest), the median of the other five. The scalar twin of
+    ``trctl.telemetry.speed_ratio`` (same tie and zero rules; checked in tests)."""
+    items = []
+    for i in range(6):
+        a, b = abs(td[i]), abs(ref[i])
+        if b == 0.0:
+            items.append((-1.0, i, 1.0 if a == 0.0 else math.inf))
+        else:
+            items.append((a, i, a / b))
+    items.sort()
+    return sorted(r for _, _, r in items[1:])[2]
 
 
 def _world_rates(omega: Sequence[float], roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
@@ -239,6 +238,18 @@ def _world_rates(omega: Sequence[float], roll: float, pitch: float, yaw: float) 
 
 
 # ---------------------------------------------------------------------------------------------- kernel
+def _peak(v: list[float]) -> float:
+    """max |v|, NaN if any entry is NaN (like numpy's max)."""
+    m = 0.0
+    for t in v:
+        a = abs(t)
+        if a > m:
+            m = a
+        elif a != a:
+            return _NAN
+    return m
+
+
 @dataclass
 class _Cmd:
     """Per-command constants of the kernel, internal frame."""
@@ -256,6 +267,8 @@ class _Cmd:
     planar_xdot: float
     planar_wz: float
     planar_k: int
+    direction: int = 1
+    arrays: tuple = ()  # the compiled kernel's per-command arrays
 
 
 @dataclass
@@ -305,7 +318,7 @@ class _FastKernel:
             scale=1.0 if straight else max(1.0, abs(r)), cap=cap, xdot0=float(p.xdot),
             min_speed=MIN_SPEED_FRACTION * g.R_w * cap, sigma=[float(np.sign(t)) for t in td],
             planar_td=td, planar_xdot=float(p.xdot), planar_wz=float(p.omega_z),
-            planar_k=int(np.argmax(np.abs(p.theta_dot))),
+            planar_k=int(np.argmax(np.abs(p.theta_dot))), direction=c.direction,
         )  # fmt: skip
 
     def run(
@@ -321,7 +334,10 @@ class _FastKernel:
         rates: bool,
     ) -> _KOut:
         """One sample (user frame in and out). ``fallback``: eta for wheels whose estimate fails;
-        ``rates`` False skips the rate solve (planar step) and returns the planar rates."""
+        ``rates`` False skips the rate solve (planar step) and returns the planar rates.
+
+        One pass per wheel does its chain, contact angle, x-/z-rows and step (1) candidate: a wheel's
+        eta depends only on its own kinematics."""
         isf = math.isfinite
         wx, wy, wz = omega
         r1, r2 = rho
@@ -332,152 +348,152 @@ class _FastKernel:
             psi = [psi[j] for j in _REV]
             fallback = [-fallback[j] for j in _REV]
         # input_valid, then sanitize (non-finite -> 0) as contact.sanitized does
-        common = (
-            isf(wx) and isf(wy) and isf(wz) and isf(beta) and isf(beta_dot) and abs(beta) <= self.beta_lim
-        )
-        side_ok = (
-            isf(r1) and isf(r1d) and abs(r1) <= self.rho_lim,
-            isf(r2) and isf(r2d) and abs(r2) <= self.rho_lim,
-        )
-        wx, wy, wz = (v if isf(v) else 0.0 for v in (wx, wy, wz))
-        beta = beta if isf(beta) else 0.0
-        bd = beta_dot if isf(beta_dot) else 0.0
-        r1, r2, r1d, r2d = (v if isf(v) else 0.0 for v in (r1, r2, r1d, r2d))
+        common = isf(wx) and isf(wy) and isf(wz) and isf(beta) and isf(beta_dot)
+        common = common and abs(beta) <= self.beta_lim
+        ok_l = isf(r1) and isf(r1d) and abs(r1) <= self.rho_lim
+        ok_r = isf(r2) and isf(r2d) and abs(r2) <= self.rho_lim
+        if not common:
+            wx, wy, wz = (v if isf(v) else 0.0 for v in (wx, wy, wz))
+            beta = beta if isf(beta) else 0.0
+            beta_dot = beta_dot if isf(beta_dot) else 0.0
+        if not (ok_l and ok_r):
+            r1, r2, r1d, r2d = (v if isf(v) else 0.0 for v in (r1, r2, r1d, r2d))
 
         cb, sb = math.cos(beta), math.sin(beta)
+        cm, sm = math.cos(-beta), math.sin(-beta)
         a_l, a_r = beta + r1, -beta + r2
         cl, sl, cr, sr = math.cos(a_l), math.sin(a_l), math.cos(a_r), math.sin(a_r)
-        link = ((cb, sb), (math.cos(-beta), math.sin(-beta)), (cl, sl), (cr, sr), (cl, sl), (cr, sr))
-        rk = ((cb, sb), link[1])
-        Dx, Dz, xdot0 = self.Dx, self.Dz, C.xdot0
+        link = ((cb, sb), (cm, sm), (cl, sl), (cr, sr), (cl, sl), (cr, sr))
+        Rw, Dx, Dz, xdot0, min_speed = self.Rw, self.Dx, self.Dz, C.xdot0, C.min_speed
+        solve = rates and not C.tip
+        straight, r, cap, want, thr = C.straight, C.r, C.cap, C.want, _SINGULAR * C.scale
+        pi2 = math.pi / 2
         eta = [0.0] * 6
         cfail = [False] * 6
         ok_in = [False] * 6
-        geo = []  # per wheel (ca, sa, cp, sp, Ax, Ay, Vx, Vy, Vz, mwy)
+        eta_bad = [False] * 6
+        rows = []
+        cands = []  # (|key|, xdot, zdot, omega_z) or None
         for i in range(6):
             side, bog, dbx, dbz, dwx, dwy, dwz = self.const[i]
             ca, sa = link[i]
-            crk, srk = rk[0] if side > 0 else rk[1]
             r2x = ca * dwx + sa * dwz
             r2z = -sa * dwx + ca * dwz
+            if side > 0:
+                crk, srk, rd, ok = cb, sb, r1d, ok_l
+            else:
+                crk, srk, rd, ok = cm, sm, r2d, ok_r
+            if not bog:
+                rd, ok = 0.0, True
             r1x = crk * dbx + srk * dbz + r2x
             r1z = -srk * dbx + crk * dbz + r2z
-            Ax, Ay, Az = Dx + r1x, dwy, Dz + r1z
-            wr = bd * side
-            rd = (r1d if side > 0 else r2d) if bog else 0.0
+            Ax, Az = Dx + r1x, Dz + r1z
+            wr = beta_dot * side
             Vx = wy * Az + wr * r1z + rd * r2z
             Vy = -wx * Az
-            Vz = wx * Ay - wy * Ax - wr * r1x - rd * r2x
+            Vz = wx * dwy - wy * Ax - wr * r1x - rd * r2x
             p = psi[i]
-            ok = common and (side_ok[0 if side > 0 else 1] if bog else True) and isf(p) and abs(p) < _PSI_MAX
+            ok = common and ok and isf(p) and abs(p) < _PSI_MAX
             ok_in[i] = ok
-            p = p if isf(p) else 0.0
+            if not isf(p):
+                p = 0.0
             cp, sp = math.cos(p), math.sin(p)
             # contact angle (eq 40) with the flat-ground body velocity (xdot0, 0, 0) (eq 10)
-            ux, uy = Vx + xdot0 - wz * Ay, Vy + wz * Ax
-            vx = ca * cp * ux + sp * uy - sa * cp * Vz
-            vz = sa * ux + ca * Vz
-            e = -math.atan(vz / vx) if (ok and abs(vx) >= C.min_speed) else _NAN
-            if isf(e):
-                eta[i] = e
+            ux = Vx + xdot0 - wz * dwy
+            vx = ca * cp * ux + sp * (Vy + wz * Ax) - sa * cp * Vz
+            if ok and abs(vx) >= min_speed:
+                e = -math.atan((sa * ux + ca * Vz) / vx)
+                if not isf(e):
+                    e = fallback[i]
+                    cfail[i] = True
             else:
-                f = fallback[i]
-                eta[i] = f if isf(f) else 0.0
+                e = fallback[i]
                 cfail[i] = True
-            geo.append((ca, sa, cp, sp, Ax, Ay, Vx, Vy, Vz, wy + wr + rd))
+            if not isf(e):
+                e = 0.0
+            eta[i] = e
+            if not solve:
+                continue
+            # rows (kinematics.rows) at this eta
+            if abs(e) >= pi2:
+                eta_bad[i] = True
+                e = 0.0
+            ce, se = math.cos(e), math.sin(e)
+            cpce, cpse = cp * ce, cp * se
+            P, ex1, Q = ca * cpce - sa * se, sp * ce, -sa * cpce - ca * se
+            a1, ez1, a2 = ca * cpse + sa * ce, sp * se, -sa * cpse + ca * ce
+            S = -P * dwy + ex1 * Ax + Rw * (sa * sp)
+            q = P * Vx + ex1 * Vy + Q * Vz + Rw * (-ca * sp * wx + cp * (wy + wr + rd))
+            c = a1 * Vx + ez1 * Vy + a2 * Vz
+            rows.append((P, Q, S, q))
+            # step (1): this wheel at sigma_i cap, its own z-row
+            sig = C.sigma[i]
+            rhs1 = Rw * sig * cap - q
+            if straight:
+                det = P * a2 - Q * a1
+                if abs(det) > thr:
+                    xd = (rhs1 * a2 + Q * c) / det
+                    zd = (-P * c - a1 * rhs1) / det
+                    w, key = 0.0, xd
+                else:
+                    key = _NAN
+            else:
+                u, v = P * r + S, a1 * r + (-a1 * dwy + ez1 * Ax)
+                det = u * a2 - Q * v
+                if abs(det) > thr:
+                    w = (rhs1 * a2 + Q * c) / det
+                    zd = (-u * c - v * rhs1) / det
+                    xd, key = r * w, w
+                else:
+                    key = _NAN
+            good = isf(key) and sig != 0.0 and (key > 0.0 if want > 0 else key < 0.0) and isf(zd)
+            cands.append((abs(key), xd, zd, w) if good else None)
 
-        if C.tip or not rates:
+        if not solve:
             out = self._planar(C, [False] * 6, True)  # planar rates cannot fail
         else:
-            out = self._rates(C, geo, eta, ok_in, wx)
+            out = self._select(C, rows, cands, ok_in, eta_bad)
         out.eta, out.contact_fail = eta, cfail
         return self._to_user(out)
 
     def _planar(self, C: _Cmd, rfail: list[bool], fallback: bool) -> _KOut:
         return _KOut([], [], list(C.planar_td), C.planar_xdot, 0.0, C.planar_wz, C.planar_k, rfail, fallback)
 
-    def _rates(self, C: _Cmd, geo: list, eta: list[float], ok_in: list[bool], wx: float) -> _KOut:
+    def _select(self, C: _Cmd, rows: list, cands: list, ok_in: list[bool], eta_bad: list[bool]) -> _KOut:
+        """Rules 1-4 of ``trctl.rates`` on the six candidates."""
         Rw, cap = self.Rw, C.cap
-        isf = math.isfinite
-        rows = []
-        cands = []  # (key, xdot, zdot, wz) or None
-        eta_bad = [False] * 6
-        for i in range(6):
-            ca, sa, cp, sp, Ax, Ay, Vx, Vy, Vz, mwy = geo[i]
-            e = eta[i]
-            if not isf(e) or abs(e) >= math.pi / 2:
-                eta_bad[i] = True
-                e = 0.0
-            ce, se = math.cos(e), math.sin(e)
-            cpce, cpse = cp * ce, cp * se
-            ex0, ex1, ex2 = ca * cpce - sa * se, sp * ce, -sa * cpce - ca * se
-            ey0, ey1, ey2 = -ca * sp, cp, sa * sp
-            ez0, ez1, ez2 = ca * cpse + sa * ce, sp * se, -sa * cpse + ca * ce
-            S = -ex0 * Ay + ex1 * Ax + Rw * ey2
-            q = ex0 * Vx + ex1 * Vy + ex2 * Vz + Rw * (ey0 * wx + ey1 * mwy)
-            a3 = -ez0 * Ay + ez1 * Ax
-            c = ez0 * Vx + ez1 * Vy + ez2 * Vz
-            P, Q, a1, a2 = ex0, ex2, ez0, ez2
-            rows.append((P, Q, S, q))
-            sig = C.sigma[i]
-            rhs1 = Rw * sig * cap - q
-            rhs2 = -c
-            if C.straight:
-                det = P * a2 - Q * a1
-                if abs(det) > _SINGULAR * C.scale:
-                    xd = (rhs1 * a2 - Q * rhs2) / det
-                    zd = (P * rhs2 - a1 * rhs1) / det
-                    w, key = 0.0, xd
-                else:
-                    key = _NAN
-            else:
-                r = C.r
-                u, v = P * r + S, a1 * r + a3
-                det = u * a2 - Q * v
-                if abs(det) > _SINGULAR * C.scale:
-                    w = (rhs1 * a2 - Q * rhs2) / det
-                    zd = (u * rhs2 - v * rhs1) / det
-                    xd, key = r * w, w
-                else:
-                    key = _NAN
-            good = isf(key) and sig != 0.0 and (key > 0.0 if C.want > 0 else key < 0.0) and isf(zd)
-            cands.append((abs(key), xd, zd, w) if good else None)
 
         def rates_of(xd: float, zd: float, w: float) -> list[float]:
             return [(P * xd + Q * zd + S * w + q) / Rw for (P, Q, S, q) in rows]
 
         lim = cap * (1 + _CAP_TOL)
-        valid = [k for k in range(6) if cands[k] is not None]
-        any_valid = bool(valid)
-        scaled = False
+        # candidates by (key, index): the first is np.argmin's choice, the first feasible one in this
+        # order is rule 2's choice (smallest key among the feasible, first index on ties)
+        order = sorted((cands[j][0], j) for j in range(6) if cands[j] is not None)
+        any_valid = bool(order)
         td: list[float] = []
         xd = zd = w = 0.0
         k = 0
         if any_valid:
-            k = min(valid, key=lambda j: cands[j][0])  # first of equal keys, as np.argmin
+            k = order[0][1]
             _, xd, zd, w = cands[k]
             td = rates_of(xd, zd, w)
-            if max(abs(t) for t in td) > lim:  # rule 2
-                best = None
-                for j in valid:
+            peak = _peak(td)
+            if peak > lim:  # rule 2 (NaN compares false, as in the core, and falls back below)
+                for _, j in order[1:]:
                     tj = rates_of(*cands[j][1:])
-                    if max(abs(t) for t in tj) <= lim and (best is None or cands[j][0] < cands[best[0]][0]):
-                        best = (j, tj)
-                if best is not None:
-                    k, td = best
-                    _, xd, zd, w = cands[k]
+                    if _peak(tj) <= lim:
+                        k, td = j, tj
+                        _, xd, zd, w = cands[k]
+                        break
                 else:  # rule 3
-                    peak = max(abs(t) for t in td)
                     f = cap / peak
                     td = [t * f for t in td]
                     xd, zd, w = xd * f, zd * f, w * f
                     k = max(range(6), key=lambda j: abs(td[j]))
-                    scaled = True
-        fallback = not all(ok_in) or not any_valid or not all(isf(t) for t in td)
         rfail = [(not ok_in[i]) or eta_bad[i] or not any_valid for i in range(6)]
-        if fallback:  # rule 4
+        if not all(ok_in) or not any_valid or not math.isfinite(_peak(td)):  # rule 4
             return self._planar(C, rfail, True)
-        del scaled  # the controller does not report it (no Table 1 field)
         td = [-cap if t < -cap else cap if t > cap else t for t in td]
         return _KOut([], [], td, xd, zd, w, k, rfail, False)
 
@@ -492,6 +508,75 @@ class _FastKernel:
         o.xdot = -o.xdot
         o.limiting = R[o.limiting]
         return o
+
+
+class _NumbaKernel:
+    """The core's compiled kernels (``trctl._kernel``, the code behind ``contact_angles`` and
+    ``wheel_rates``) called directly on preallocated one-sample arrays, skipping the public API's
+    per-call set-up. Same interface and frame handling as ``_FastKernel``."""
+
+    def __init__(self, geom: RoverGeometry) -> None:
+        from . import _kernel
+
+        self.K = _kernel
+        self.L, self.lim = _kernel.link_table(geom)
+        self.py = _FastKernel(geom)
+        self.g, self.rev = geom, geom.reversed
+        self.omega, self.beta, self.bd = np.zeros((1, 3)), np.zeros(1), np.zeros(1)
+        self.rho, self.rd, self.psi, self.fb = (
+            np.zeros((1, 2)),
+            np.zeros((1, 2)),
+            np.zeros((1, 6)),
+            np.zeros((1, 6)),
+        )
+
+    def prepare(self, cmd: DriveCommand) -> _Cmd:
+        C = self.py.prepare(cmd)
+        v = np.array([[C.xdot0, 0.0, 0.0]])
+        C.arrays = (v, np.array(C.sigma), np.array(C.planar_td))
+        return C
+
+    def run(self, C: _Cmd, omega, beta, beta_dot, rho, rho_dot, psi, fallback, rates) -> _KOut:
+        wx, wy, wz = omega
+        r1, r2 = rho
+        r1d, r2d = rho_dot
+        if self.rev:  # conventions §9
+            wx, wy = -wx, -wy
+            r1, r2, r1d, r2d = -r2, -r1, -r2d, -r1d
+            psi = [psi[j] for j in _REV]
+            fallback = [-fallback[j] for j in _REV]
+        o, rh, rd = self.omega[0], self.rho[0], self.rd[0]
+        o[0], o[1], o[2] = wx, wy, wz
+        self.beta[0], self.bd[0] = beta, beta_dot
+        rh[0], rh[1], rd[0], rd[1] = r1, r2, r1d, r2d
+        self.psi[0] = psi
+        self.fb[0] = fallback
+        v, sigma, ptd = C.arrays
+        eta, failed = self.K.contact_kernel(
+            self.omega,
+            self.beta,
+            self.bd,
+            self.rho,
+            self.rd,
+            self.psi,
+            v,
+            self.fb,
+            C.min_speed,
+            self.L,
+            self.lim,
+        )
+        if rates and not C.tip:
+            td, xd, zd, wzo, k, rf, fbk, _ = self.K.rates_kernel(
+                self.omega, self.beta, self.bd, self.rho, self.rd, self.psi, eta, self.L, self.lim,
+                self.g.R_w, C.cap, C.straight, 0.0 if C.straight else C.r, float(C.direction),
+                sigma, ptd, C.planar_xdot, C.planar_wz,
+            )  # fmt: skip
+            out = _KOut([], [], td[0].tolist(), float(xd[0]), float(zd[0]), float(wzo[0]), int(k[0]),
+                        rf[0].tolist(), bool(fbk[0]))  # fmt: skip
+        else:
+            out = self.py._planar(C, [False] * 6, True)
+        out.eta, out.contact_fail = eta[0].tolist(), failed[0].tolist()
+        return self.py._to_user(out)
 
 
 class _CoreKernel:
@@ -517,6 +602,9 @@ class _CoreKernel:
         p = planar_rates(g, cmd)
         return _KOut(eta, cfail, [float(t) for t in p.theta_dot], float(p.xdot), 0.0, float(p.omega_z),
                      int(np.argmax(np.abs(p.theta_dot))), [False] * 6, True)  # fmt: skip
+
+
+_KERNELS = {"auto": None, "numba": _NumbaKernel, "python": _FastKernel, "core": _CoreKernel}
 
 
 # ---------------------------------------------------------------------------------------------- telemetry
@@ -570,13 +658,18 @@ class Controller:
     """
 
     def __init__(
-        self, geom: RoverGeometry, params: ControllerParams | None = None, *, kernel: str = "fast"
+        self, geom: RoverGeometry, params: ControllerParams | None = None, *, kernel: str = "auto"
     ) -> None:
-        if kernel not in ("fast", "core"):
-            raise ValueError(f"kernel: must be 'fast' or 'core', got {kernel!r}")
+        from . import _kernel
+
+        if kernel not in _KERNELS:
+            raise ValueError(f"kernel: must be one of {sorted(_KERNELS)}, got {kernel!r}")
+        if kernel == "auto":
+            kernel = "numba" if _kernel.AVAILABLE else "python"
         self.geom = geom
         self.params = params if params is not None else ControllerParams()
-        self._kernel = _FastKernel(geom) if kernel == "fast" else _CoreKernel(geom)
+        self.kernel = kernel
+        self._kernel = _KERNELS[kernel](geom)
         self.cap = geom.theta_dot_max
         self.internal_errors = 0
         self.reset()
@@ -725,14 +818,16 @@ class Controller:
         omega_k = [w if abs(w) <= lim_a else _NAN for w in omega]  # NaN fails every comparison
         bd_k, r1d_k, r2d_k = (v if abs(v) <= lim_s else _NAN for v in (bd, r1d, r2d))
         g = self.geom
+        # v * 0.0 is NaN exactly for a non-finite v, so one sum tests a whole group
         if not (
-            all(math.isfinite(v) for v in (*omega_k, bd_k, r1d_k, r2d_k))
+            (omega_k[0] + omega_k[1] + omega_k[2] + bd_k + r1d_k + r2d_k) * 0.0 == 0.0
             and abs(beta) <= g.beta_limit
-            and all(abs(v) <= g.rho_limit for v in rho)
-            and all(abs(v) < _PSI_MAX for v in steer)
+            and abs(rho[0]) <= g.rho_limit
+            and abs(rho[1]) <= g.rho_limit
+            and _peak(steer) < _PSI_MAX
         ):
             faults.append("bad state input")
-        if not all(math.isfinite(v) for v in (*current, roll, pitch, yaw)):
+        if not sum(v * 0.0 for v in current) + (roll + pitch + yaw) * 0.0 == 0.0:
             faults.append("non-finite current or attitude")
 
         # ---- odometry and step clock: the previous command held over the elapsed interval
@@ -833,68 +928,35 @@ class Controller:
     def _record(self, t, s, active, algorithm, sr, rates, wheelie, omega, roll, pitch, yaw, eta, td,
                 ack, cfail, rfail, xdot, zdot, wz, limiting, input_fault, beta, rho, steer, current,
                 pos):  # fmt: skip
+        """The telemetry record, values in ``TELEMETRY_FIELDS`` order (one zip: this runs at 8 Hz)."""
         P = self.params
         if P.telem_mode == TelemMode.WORLD:
-            wr = _world_rates(omega, roll, pitch, yaw)
-            world, rover = wr, (_NAN, _NAN, _NAN)
+            world, rover = _world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
         else:
-            world, rover = (_NAN, _NAN, _NAN), tuple(omega)
+            world, rover = (_NAN, _NAN, _NAN), omega
         cm = 100.0 * self.geom.R_w
         st = self._step
-        rec: dict[str, float | int | bool] = {
-            "time": t,
-            "step_id": st.step_id if st is not None else -1,
-            "f_trctl_active": active,
-            "f_trctl_algorithm": int(algorithm),
-            "f_trctl_control_mode": int(P.control_mode),
-            "f_trctl_telem_mode": int(P.telem_mode),
-            "f_trctl_speed_ratio": min(1.0, sr),
-            "f_differential_rate": rates[0],
-            "f_bogie_l_rate": rates[1],
-            "f_bogie_r_rate": rates[2],
-            "f_wheelie_lm": wheelie[0],
-            "f_wheelie_lr": wheelie[1],
-            "f_wheelie_rm": wheelie[2],
-            "f_wheelie_rr": wheelie[3],
-            "f_world_x_rate": world[0],
-            "f_world_y_rate": world[1],
-            "f_world_z_rate": world[2],
-            "f_rover_x_rate": rover[0],
-            "f_rover_y_rate": rover[1],
-            "f_rover_z_rate": rover[2],
-        }
-        for s_, i in _SUFFIX:
-            rec["f_contact_angle_" + s_] = eta[i]
-        for s_, i in _SUFFIX:
-            rec["f_theta_dot_cmd_" + s_] = td[i]
-        for s_, i in _SUFFIX:
-            rec["f_wheel_rate_cmd_" + s_] = td[i] * cm
-        for s_, i in _SUFFIX:
-            rec["f_wheel_rate_ack_" + s_] = ack[i] * cm
-        for s_, i in _SUFFIX:
-            rec["f_contact_fail_" + s_] = cfail[i]
-        for s_, i in _SUFFIX:
-            rec["f_rate_fail_" + s_] = rfail[i]
-        rec["cmd_radius"] = st.radius if st is not None else _NAN
-        rec["cmd_direction"] = st.direction if st is not None else 0
-        rec["xdot_cmd"] = xdot
-        rec["zdot_cmd"] = zdot
-        rec["omega_z_cmd"] = wz
-        rec["odometry"] = self.odometry
-        rec["limiting_wheel"] = limiting
-        rec["f_fault_timeout"] = self._fault_timeout
-        rec["f_input_fault"] = input_fault
-        rec["roll"], rec["pitch"], rec["yaw"] = roll, pitch, yaw
-        rec["differential"], rec["bogie_l"], rec["bogie_r"] = beta, rho[0], rho[1]
-        for s_, i in _SUFFIX:
-            rec["steer_" + s_] = steer[i]
-        for s_, i in _SUFFIX:
-            rec["steer_cmd_" + s_] = self._steer_cmd[i]
-        for s_, i in _SUFFIX:
-            rec["current_" + s_] = current[i]
-        for s_, i in _SUFFIX:
-            rec["wheel_pos_cmd_" + s_] = pos[i]
-        return rec
+        X = _TLM_IDX
+        v = [
+            t, st.step_id if st is not None else -1, active, int(algorithm), int(P.control_mode),
+            int(P.telem_mode), min(1.0, max(0.0, sr)),  # Table 1: clipped to [0, 1]
+            rates[0], rates[1], rates[2], *wheelie, *world, *rover,
+        ]  # fmt: skip
+        v += [eta[i] for i in X]
+        v += [td[i] for i in X]
+        v += [td[i] * cm for i in X]
+        v += [ack[i] * cm for i in X]
+        v += [cfail[i] for i in X]
+        v += [rfail[i] for i in X]
+        v += [
+            st.radius if st is not None else _NAN, st.direction if st is not None else 0, xdot, zdot, wz,
+            self.odometry, limiting, self._fault_timeout, input_fault, roll, pitch, yaw, beta, rho[0], rho[1],
+        ]  # fmt: skip
+        v += [steer[i] for i in X]
+        v += [self._steer_cmd[i] for i in X]
+        v += [current[i] for i in X]
+        v += [pos[i] for i in X]
+        return dict(zip(TELEMETRY_FIELDS, v, strict=True))
 
     def _stopped(self, s: object, fault: str) -> ControllerOutput:
         """Zero rates and a complete record after an internal error."""
