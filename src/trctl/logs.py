@@ -19,9 +19,9 @@ metadata and a topic name:
       0.125,0,0
 
   Floats are written at repr precision (``nan``, ``inf``, ``-inf`` as Python spells them), bools as
-  0/1; the ``dtypes`` line says which columns are bools and ints. Spreadsheet, pandas
-  (``comment="#"``) and ``numpy.loadtxt`` readers skip the comment lines. The ``rows`` line lets a
-  truncated file be told from a short one.
+  0/1; the ``dtypes`` line says which columns are bools and ints. Generic readers skip the six
+  header lines (``numpy.loadtxt(p, delimiter=",", skiprows=6)``). The ``rows`` line lets a truncated
+  file be told from a short one.
 - ``.mcap``: one JSON message per row on one channel (``topic``) with a JSON Schema (``jsonschema``
   encoding) naming each field's type ("boolean", "integer", or ["number", "string"] for floats),
   unit and description; ``log_time`` is the ``time`` column in ns (8 Hz from 0 without one; a
