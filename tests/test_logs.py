@@ -352,3 +352,9 @@ def test_foreign_parquet_types_convert_safely_or_raise(tmp_path):
     pq.write_table(pa.table({"s": pa.array(["a", "b"])}), p)
     with pytest.raises(logs.LogError, match="column s"):
         logs.read_table(p)
+
+
+def test_summary_duration_and_distance_are_spans_even_out_of_order():
+    cols = {"time": np.array([3.0, 1.0, np.nan, 2.0]), "odometry": np.array([0.2, np.nan, 0.5, 0.1])}
+    s = summarize(cols)
+    assert s["duration_s"] == 2.0 and s["distance_m"] == pytest.approx(0.4)

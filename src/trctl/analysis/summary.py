@@ -12,7 +12,8 @@ Figures and the paper's flight values they compare with (Curiosity, sols 1678-21
   distance driven (paper 1.2 Mbit/m — of its own data product, so only the order of magnitude compares).
 
 Time comes from the ``time`` column; without one, samples are taken 1/8 s apart (the 8 Hz cycle) and
-``time_source`` says so. Distance is the span of the finite ``odometry`` values.
+``time_source`` says so. Duration and distance are the spans (max - min) of the finite ``time`` and
+``odometry`` values.
 """
 
 from __future__ import annotations
@@ -85,12 +86,12 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
     n = len(np.asarray(columns[names[0]])) if names else 0
     t, time_source = _time(columns, n)
     ft = t[np.isfinite(t)]
-    duration = float(ft[-1] - ft[0]) if ft.size >= 2 else (0.0 if ft.size else None)
+    duration = float(ft.max() - ft.min()) if ft.size else None
     distance = None
     if "odometry" in columns:
         od = np.asarray(columns["odometry"], dtype=np.float64)
         od = od[np.isfinite(od)]
-        distance = float(od[-1] - od[0]) if od.size else None
+        distance = float(od.max() - od.min()) if od.size else None
 
     out: dict[str, Any] = {"samples": n, "columns": len(names), "time_source": time_source}
     out["duration_s"] = duration
