@@ -287,6 +287,7 @@ def test_summary_of_synthetic_run_gives_known_counts_durations_and_distances():
     assert s["samples"] == 400 and s["duration_s"] == pytest.approx(399 / 8)
     assert s["distance_m"] == pytest.approx(dist)
     assert s["mean_speed_ratio"] == pytest.approx(0.8) and s["speed_ratio_samples"] == 400
+    assert s["mean_speed_ratio_clipped"] == pytest.approx(0.8)
     assert s["algorithm_samples"] == {"ADAPTIVE": 300, "PLANAR": 100}
     assert s["contact_fail_samples"] == {"LF": 0, "RF": 0, "LM": 0, "RM": 7, "LR": 0, "RR": 0}
     assert s["rate_fail_samples"]["LF"] == 1 and sum(s["rate_fail_samples"].values()) == 1

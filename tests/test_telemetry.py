@@ -233,6 +233,7 @@ def test_mean_speed_ratio_uses_active_moving_samples_unclipped():
     cols = _ratio_table(cmd, ack, active)
     m, n = tl.mean_speed_ratio(cols, return_count=True)
     assert n == 2 and m == pytest.approx((0.5 + 1.5) / 2)
+    assert tl.mean_speed_ratio(cols, clipped=True) == pytest.approx((0.5 + 1.0) / 2)
     only_field = {k: cols[k] for k in ("f_trctl_speed_ratio", "f_trctl_active")}
     assert tl.mean_speed_ratio(only_field) == pytest.approx((0.5 + 1.0 + 1.0) / 3)  # clipped field
     assert math.isnan(tl.mean_speed_ratio(_ratio_table(cmd[:0], ack[:0], active[:0])))

@@ -330,17 +330,23 @@ def _active_moving(columns: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.nd
     return r, use
 
 
-def mean_speed_ratio(columns: Mapping[str, np.ndarray], *, return_count: bool = False) -> Any:
+def mean_speed_ratio(
+    columns: Mapping[str, np.ndarray], *, clipped: bool = False, return_count: bool = False
+) -> Any:
     """Average TRCTL speed ratio of a run (paper Sec. 4.3: 0.899 over sols 1646-1822).
 
     Recomputed unclipped from ``f_wheel_rate_cmd_*`` / ``f_wheel_rate_ack_*`` over the samples where
     TRCTL is active (``f_trctl_active``, when present), the Ackermann reference moves (a wheel with
     non-zero reference speed: stationary samples have no ratio) and the ratio is finite. Without the
     per-wheel columns, the mean of the finite ``f_trctl_speed_ratio`` values of active samples. NaN
-    when no sample counts. ``return_count=True`` returns ``(mean, samples used)``.
+    when no sample counts. ``clipped=True`` averages the per-sample ratios clipped to [0, 1] like
+    Table 1's field (the like-for-like comparison with the paper's 0.899). ``return_count=True``
+    returns ``(mean, samples used)``.
     """
     if all(n in columns for n in (*wheel_fields("f_wheel_rate_cmd"), *wheel_fields("f_wheel_rate_ack"))):
         r, use = _active_moving(columns)
+        if clipped:
+            r = clip_speed_ratio(r)
     elif "f_trctl_speed_ratio" in columns:
         r = np.asarray(columns["f_trctl_speed_ratio"], dtype=np.float64)
         use = np.isfinite(r)

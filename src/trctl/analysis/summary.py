@@ -4,7 +4,8 @@
 and is ``None`` when they are missing or it is undefined (no distance driven, no detection...).
 Figures and the paper's flight values they compare with (Curiosity, sols 1678-2160):
 
-- mean speed ratio (``telemetry.mean_speed_ratio``; paper 0.899);
+- mean speed ratio (``telemetry.mean_speed_ratio``), unclipped and clipped to [0, 1] like Table 1's
+  field (paper 0.899, an average of that field);
 - wheelie detections per wheel: rising edges of ``f_wheelie_*``; a detection lasts from its rising
   sample to the first sample without it (to one sample period past the last sample if it is still on);
   mean distance between detections = distance driven / detections (paper 2.7 s and 4.6 m);
@@ -100,8 +101,10 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
     try:
         m, used = mean_speed_ratio(columns, return_count=True)
         out["mean_speed_ratio"], out["speed_ratio_samples"] = _finite_or_none(m), used
+        out["mean_speed_ratio_clipped"] = _finite_or_none(mean_speed_ratio(columns, clipped=True))
     except KeyError:
         out["mean_speed_ratio"], out["speed_ratio_samples"] = None, 0
+        out["mean_speed_ratio_clipped"] = None
 
     out["trctl_active_samples"] = _count(columns, "f_trctl_active")
     if "f_trctl_algorithm" in columns:
@@ -173,7 +176,8 @@ def format_summary(s: Mapping[str, Any]) -> str:
         ("distance", _fmt(s["distance_m"], "m", ".3f")),
         (
             "mean speed ratio",
-            f"{_fmt(s['mean_speed_ratio'], spec='.4f')} over {s['speed_ratio_samples']} samples"
+            f"{_fmt(s['mean_speed_ratio'], spec='.4f')} over {s['speed_ratio_samples']} samples,"
+            f" clipped to [0, 1] {_fmt(s['mean_speed_ratio_clipped'], spec='.4f')}"
             f"  [paper flight {pf['mean_speed_ratio']}]",
         ),
         ("TRCTL active", f"{_fmt(s['trctl_active_samples'], spec='d')} samples"),
