@@ -1,0 +1,434 @@
+"""Settling the rover on a terrain: the 3D kinematic simulator's pose solver (paper Sec. 2.8).
+
+Everything here works in the internal (paper) frame (conventions §2-§5, §9) and in the world frame
+of conventions §10 (z down, surface ``z = -h``). A pose is the world position of O, the attitude
+``wd R_bd = R_z(yaw) R_y(pitch) R_x(roll)`` and the suspension angles; x, y and yaw are given by the
+path, the six unknowns ``q = (z, roll, pitch, beta, rho1, rho2)`` are solved so that every wheel
+touches the terrain.
+
+**Wheel-terrain contact.** A wheel is a disc of radius R_w in its wheel plane (the x-z plane of the
+wheel frame). Its rim point at angle phi is ``A + R_w W (sin phi, 0, cos phi)`` (W the wheel frame;
+phi is measured from the wheel's z axis as the contact angle eta of conventions §7). The vertical
+clearance of that point above the surface is ``c(phi) = -h(P_x, P_y) - P_z``. The disc touches the
+surface where ``min_phi c = 0``: at that minimum ``dc/dphi = 0``, i.e. the rim's tangent lies in the
+surface's tangent plane, so the point found is the exact tangency point (not "centre = h + R_w",
+which only holds on flat ground). The minimum is found globally by sampling the lower half rim
+(``N_RIM`` points over [-pi/2, pi/2]) and refined by Newton steps on ``dc/dphi`` with the terrain's
+analytic gradient and Hessian.
+
+**Pose.** The six residuals ``r_i(q) = min_phi c_i(phi, q)`` are solved by Newton's method; by the
+envelope theorem ``dr_i/dq = dc_i/dq`` at the minimising phi, which is analytic (rotations about
+body x and y, joint rotations about body y through D and B_i). Poses are solved in batches; the
+initial guesses come from a coarse pass marched along the path (each coarse pose warm-started from
+the previous ones by linear extrapolation) and interpolated to the fine poses. Every converged pose
+is checked against a fresh global rim search, so a contact point that jumps (a wheel meeting a rock
+edge while still touching the ground) switches branch instead of penetrating.
+
+**Lifted wheels.** Kinematically the six contacts fix the six unknowns; a wheel can only lift when a
+joint reaches its limit (``geom.beta_limit`` / ``geom.rho_limit``). Then the joint is clamped, and each
+wheel that joint moves is tried as the lifted one: the candidate whose lifted wheel clears the
+surface (clearance >= 0) and whose other wheels all touch is kept (the lowest such body, as gravity
+would choose). A wheelie caused by load transfer is a dynamic effect and is not modelled here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import RoverGeometry
+from ..terrain import Terrain
+
+__all__ = ["Settled", "Rig", "settle", "rotation"]
+
+N_RIM = 49  #: rim samples over the lower half wheel for the global contact search
+_SIDE = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+_ON_BOGIE = np.array([False, False, True, True, True, True])
+_RHO_OF = np.array([0, 1, 0, 1, 0, 1])  # which rho (left 0, right 1) moves each bogie wheel
+_TOL_R = 1e-13  # m: contact residual
+_TOL_Q = 1e-12  # m or rad: last Newton step
+_MAX_STEP = np.array([0.05, 0.1, 0.1, 0.1, 0.1, 0.1])  # per-iteration step bound (m, rad)
+
+
+def rotation(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``wd R_bd = R_z(yaw) R_y(pitch) R_x(roll)`` (conventions §10), shape (N, 3, 3)."""
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    R = np.empty((*np.shape(roll), 3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
+
+
+def _ry(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R_y(a) v for v (..., 3) (conventions §3: (c x + s z, y, -s x + c z))."""
+    return np.stack([c * v[..., 0] + s * v[..., 2], v[..., 1], -s * v[..., 0] + c * v[..., 2]], axis=-1)
+
+
+def _ey_cross(v: np.ndarray) -> np.ndarray:
+    """e_y x v."""
+    return np.stack([v[..., 2], np.zeros_like(v[..., 0]), -v[..., 0]], axis=-1)
+
+
+def _mv(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R (N, 3, 3) applied to v (N, ..., 3)."""
+    Rb = R.reshape(R.shape[0], *([1] * (v.ndim - 2)), 3, 3)
+    return np.einsum("...ij,...j->...i", Rb, v)
+
+
+@dataclass(frozen=True)
+class Rig:
+    """The rover's link constants, internal frame (conventions §5), and the steering angles."""
+
+    Rw: float
+    D: np.ndarray  # (3,) rocker pivot in body axes
+    db: np.ndarray  # (6, 3) D -> B in rocker axes (0 for front wheels)
+    off: np.ndarray  # (6, 3) pivot -> wheel centre in link axes (D for front, B for bogie wheels)
+    cpsi: np.ndarray  # (6,)
+    spsi: np.ndarray
+
+    @classmethod
+    def of(cls, geom: RoverGeometry, psi_internal: np.ndarray) -> Rig:
+        g = geom
+        c, s = math.cos, math.sin
+        dbv = np.array([-g.l_db * c(g.kappa2), 0.0, g.l_db * s(g.kappa2)])
+        db = np.where(_ON_BOGIE[:, None], dbv, 0.0)
+        f = (g.l_fd * c(g.kappa1), g.l_fd * s(g.kappa1))
+        m = (g.l_bm * c(g.kappa3), g.l_bm * s(g.kappa3))
+        r = (-g.l_br * c(g.kappa4), g.l_br * s(g.kappa4))
+        off = np.array([
+            [f[0], -g.Y_of, f[1]], [f[0], g.Y_of, f[1]],
+            [m[0], -g.Y_om, m[1]], [m[0], g.Y_om, m[1]],
+            [r[0], -g.Y_or, r[1]], [r[0], g.Y_or, r[1]],
+        ])  # fmt: skip
+        psi = np.asarray(psi_internal, dtype=float)
+        return cls(g.R_w, np.array([g.X_od, 0.0, g.Z_od]), db, off, np.cos(psi), np.sin(psi))
+
+    def links(self, beta: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Rocker angle (N, 6), link pitch alpha (N, 6), pivot of each wheel's link P (N, 6, 3: D for
+        front wheels, B_i for bogie wheels) and wheel centre A (N, 6, 3), body axes (§3, §5)."""
+        ar = beta[:, None] * _SIDE
+        alpha = ar + np.where(_ON_BOGIE, rho[:, _RHO_OF], 0.0)
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        B = self.D + _ry(np.cos(ar), np.sin(ar), np.broadcast_to(self.db, (*ar.shape, 3)))
+        A = B + _ry(ca, sa, np.broadcast_to(self.off, (*ar.shape, 3)))
+        return ar, alpha, ca, sa, B, A
+
+    def rim(self, ca: np.ndarray, sa: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unit rim direction ``W (sin phi, 0, cos phi)`` and its phi-derivative in body axes; phi is
+        (N, 6) or (N, 6, M); ca, sa (N, 6)."""
+        extra = phi.ndim - 2
+        ca = ca.reshape(*ca.shape, *([1] * extra))
+        sa = sa.reshape(*sa.shape, *([1] * extra))
+        cp = self.cpsi.reshape(6, *([1] * extra))
+        sp = self.spsi.reshape(6, *([1] * extra))
+        cf, sf = np.cos(phi), np.sin(phi)
+        u = np.stack([cp * sf, sp * sf, cf], axis=-1)
+        du = np.stack([cp * cf, sp * cf, -sf], axis=-1)
+        return _ry(ca, sa, u), _ry(ca, sa, du)
+
+
+@dataclass(frozen=True)
+class Settled:
+    """Solved poses (internal frame): ``q`` (N, 6) = (z, roll, pitch, beta, rho1, rho2); ``phi``
+    (N, 6) rim angle of each wheel's contact point (its geometric contact angle, conventions §7);
+    ``clearance`` (N, 6) (0 for touching wheels); ``lifted`` (N, 6); ``converged`` (N,);
+    ``iterations`` (N,)."""
+
+    q: np.ndarray
+    phi: np.ndarray
+    clearance: np.ndarray
+    lifted: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+class _Problem:
+    """The residuals and Jacobians of a batch of poses with fixed (x, y, yaw)."""
+
+    def __init__(self, rig: Rig, terrain: Terrain, x: np.ndarray, y: np.ndarray, yaw: np.ndarray):
+        self.rig, self.t = rig, terrain
+        self.x, self.y, self.yaw = x, y, yaw
+        self.cy, self.sy = np.cos(yaw), np.sin(yaw)
+
+    def sub(self, idx: np.ndarray) -> _Problem:
+        return _Problem(self.rig, self.t, self.x[idx], self.y[idx], self.yaw[idx])
+
+    def frame(self, q: np.ndarray) -> tuple[np.ndarray, ...]:
+        R = rotation(q[:, 1], q[:, 2], self.yaw)
+        p = np.stack([self.x, self.y, q[:, 0]], axis=-1)
+        return (R, p, *self.rig.links(q[:, 3], q[:, 4:6]))
+
+    def clearance(self, fr: tuple[np.ndarray, ...], phi: np.ndarray) -> np.ndarray:
+        """c(phi) for phi (N, 6) or (N, 6, M)."""
+        R, p, _, _, ca, sa, _, A = fr
+        u, _ = self.rig.rim(ca, sa, phi)
+        extra = phi.ndim - 2
+        Ab = A.reshape(A.shape[0], 6, *([1] * extra), 3)
+        P = p.reshape(p.shape[0], 1, *([1] * extra), 3) + _mv(R, Ab + self.rig.Rw * u)
+        return -self.t.height(P[..., 0], P[..., 1]) - P[..., 2]
+
+    def global_phi(self, fr: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Rim sample of least clearance per wheel, parabola-refined: (phi, its sampled clearance)."""
+        grid = np.linspace(-math.pi / 2, math.pi / 2, N_RIM)
+        n = fr[0].shape[0]
+        c = self.clearance(fr, np.broadcast_to(grid, (n, 6, N_RIM)))
+        k = np.clip(np.argmin(c, axis=2), 1, N_RIM - 2)
+        c0 = np.take_along_axis(c, (k - 1)[..., None], 2)[..., 0]
+        c1 = np.take_along_axis(c, k[..., None], 2)[..., 0]
+        c2 = np.take_along_axis(c, (k + 1)[..., None], 2)[..., 0]
+        den = c0 - 2 * c1 + c2
+        step = grid[1] - grid[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = np.where(den > 0, 0.5 * (c0 - c2) / den, 0.0)
+        return grid[k] + np.clip(off, -1.0, 1.0) * step, np.minimum(np.minimum(c0, c1), c2)
+
+    def refine_phi(self, fr: tuple[np.ndarray, ...], phi: np.ndarray, steps: int = 2) -> np.ndarray:
+        """Newton steps on dc/dphi = 0 (analytic terrain gradient and Hessian)."""
+        R, p, _, _, ca, sa, _, A = fr
+        Rw = self.rig.Rw
+        for _ in range(steps):
+            u, du = self.rig.rim(ca, sa, phi)
+            P = p[:, None, :] + _mv(R, A + Rw * u)
+            d1 = Rw * _mv(R, du)  # dP/dphi
+            d2 = -Rw * _mv(R, u)  # d2P/dphi2
+            hx, hy = self.t.gradient(P[..., 0], P[..., 1])
+            hxx, hxy, hyy = self.t.hessian(P[..., 0], P[..., 1])
+            g = -(hx * d1[..., 0] + hy * d1[..., 1] + d1[..., 2])
+            gg = -(hx * d2[..., 0] + hy * d2[..., 1] + d2[..., 2]) - (
+                hxx * d1[..., 0] ** 2 + 2 * hxy * d1[..., 0] * d1[..., 1] + hyy * d1[..., 1] ** 2
+            )
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dphi = np.where(gg > 1e-12, -g / gg, -np.sign(g) * 0.02)
+            phi = np.clip(phi + np.clip(dphi, -0.1, 0.1), -math.pi / 2, math.pi / 2)
+        return phi
+
+    def residual_jacobian(self, fr: tuple[np.ndarray, ...], phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """r (N, 6) and J (N, 6 wheels, 6 unknowns) at the current rim angles (envelope theorem)."""
+        R, p, ar, _, ca, sa, B, A = fr
+        rig = self.rig
+        u, _ = rig.rim(ca, sa, phi)
+        b = A + rig.Rw * u  # contact point, body axes
+        P = p[:, None, :] + _mv(R, b)
+        hx, hy = self.t.gradient(P[..., 0], P[..., 1])
+        r = -self.t.height(P[..., 0], P[..., 1]) - P[..., 2]
+
+        def dc(dP: np.ndarray) -> np.ndarray:
+            return -(hx * dP[..., 0] + hy * dP[..., 1] + dP[..., 2])
+
+        n = r.shape[0]
+        J = np.empty((n, 6, 6))
+        J[:, :, 0] = -1.0
+        # d/droll: R (e_x x b); d/dpitch: R_z R_y (e_y x R_x b)
+        exb = np.stack([np.zeros_like(b[..., 0]), -b[..., 2], b[..., 1]], axis=-1)
+        J[:, :, 1] = dc(_mv(R, exb))
+        cr, sr = np.cos(self._roll), np.sin(self._roll)
+        Rxb = np.stack(
+            [
+                b[..., 0],
+                cr[:, None] * b[..., 1] - sr[:, None] * b[..., 2],
+                sr[:, None] * b[..., 1] + cr[:, None] * b[..., 2],
+            ],
+            axis=-1,
+        )
+        Rzy = rotation(np.zeros(n), self._pitch, self.yaw)
+        J[:, :, 2] = dc(_mv(Rzy, _ey_cross(Rxb)))
+        J[:, :, 3] = dc(_mv(R, _SIDE[:, None] * _ey_cross(b - rig.D)))
+        d_rho = _mv(R, _ey_cross(b - B)) * _ON_BOGIE[:, None]
+        J[:, :, 4] = np.where(_RHO_OF == 0, dc(d_rho), 0.0)
+        J[:, :, 5] = np.where(_RHO_OF == 1, dc(d_rho), 0.0)
+        return r, J
+
+    def set_attitude(self, q: np.ndarray) -> None:
+        self._roll, self._pitch = q[:, 1], q[:, 2]
+
+
+def _solve(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(J, -r[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return -np.einsum("nij,nj->ni", np.linalg.pinv(J), r)
+
+
+def _newton(
+    pb: _Problem,
+    q: np.ndarray,
+    phi: np.ndarray | None,
+    max_iter: int,
+    clamp: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Batch Newton from ``q``; ``clamp = (wheel (N,), joint (N,), value (N,))`` replaces that
+    wheel's contact equation by ``q[joint] = value`` (a joint at its limit, that wheel lifted).
+    Returns q, phi, converged (N,), iterations (N,)."""
+    q = q.copy()
+    n = q.shape[0]
+    rows = np.arange(n)
+    if clamp is not None:
+        q[rows, clamp[1]] = clamp[2]
+    fr = pb.frame(q)
+    if phi is None:
+        phi, _ = pb.global_phi(fr)
+    phi = pb.refine_phi(fr, phi, steps=3)
+    conv = np.zeros(n, dtype=bool)
+    iters = np.zeros(n, dtype=int)
+    for _round in range(4):  # a final global rim check may switch a contact branch and go again
+        for _ in range(max_iter):
+            pb.set_attitude(q)
+            r, J = pb.residual_jacobian(fr, phi)
+            if clamp is not None:
+                w = clamp[0]
+                r[rows, w] = q[rows, clamp[1]] - clamp[2]
+                J[rows, w, :] = 0.0
+                J[rows, w, clamp[1]] = 1.0
+            dq = _solve(J, r)
+            dq = np.where(np.isfinite(dq), dq, 0.0)
+            scale = np.max(np.abs(dq) / _MAX_STEP, axis=1)
+            dq /= np.maximum(scale, 1.0)[:, None]
+            done = (np.abs(r).max(axis=1) < _TOL_R) & (np.abs(dq).max(axis=1) < _TOL_Q)
+            iters += ~done
+            q += np.where(done[:, None], 0.0, dq)
+            fr = pb.frame(q)
+            phi = pb.refine_phi(fr, phi, steps=2)
+            if done.all():
+                break
+        conv = done
+        # global check: a lower rim point elsewhere means the contact jumped to another branch
+        gphi, gc = pb.global_phi(fr)
+        gphi = pb.refine_phi(fr, gphi, steps=3)
+        c_now = pb.clearance(fr, phi)
+        c_glob = pb.clearance(fr, gphi)
+        switch = c_glob < c_now - 1e-12
+        if clamp is not None:
+            switch[rows, clamp[0]] = False
+        if not switch.any():
+            break
+        phi = np.where(switch, gphi, phi)
+        conv &= ~switch.any(axis=1)
+    return q, phi, conv, iters
+
+
+def _initial_guess(pb: _Problem, rig: Rig) -> np.ndarray:
+    """Plane fit of the terrain under the six flat-ground contact points: z, roll, pitch; joints 0."""
+    n = pb.x.shape[0]
+    _, _, _, _, _, A = rig.links(np.zeros(n), np.zeros((n, 2)))
+    bx, by = A[..., 0], A[..., 1]
+    wx = pb.x[:, None] + pb.cy[:, None] * bx - pb.sy[:, None] * by
+    wy = pb.y[:, None] + pb.sy[:, None] * bx + pb.cy[:, None] * by
+    h = pb.t.height(wx, wy)
+    M = np.stack([np.ones_like(bx), bx, by], axis=-1)  # h ~ a + b x_body + c y_body
+    coef = np.linalg.lstsq(M[0], h.T, rcond=None)[0].T if n else np.zeros((0, 3))
+    q = np.zeros((n, 6))
+    q[:, 0] = -coef[:, 0]
+    q[:, 2] = np.arctan(coef[:, 1])  # rises ahead: nose up (§10)
+    q[:, 1] = -np.arctan(coef[:, 2] * np.cos(q[:, 2]))  # rises to the right: roll < 0 (§10)
+    return q
+
+
+def _limits(geom: RoverGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Worst violated joint per pose (3 beta, 4 rho1, 5 rho2; -1 none) and its limit value."""
+    lim = np.array([geom.beta_limit, geom.rho_limit, geom.rho_limit])
+    excess = np.abs(q[:, 3:6]) - lim
+    j = np.argmax(excess, axis=1)
+    bad = excess[np.arange(q.shape[0]), j] > 0
+    val = np.sign(q[np.arange(q.shape[0]), 3 + j]) * lim[j]
+    return np.where(bad, 3 + j, -1), val
+
+
+def _apply_limits(
+    geom: RoverGeometry, pb: _Problem, q: np.ndarray, phi: np.ndarray, conv: np.ndarray, max_iter: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Clamp a joint past its limit and lift one of the wheels it moves (module docstring)."""
+    lifted = np.zeros(q.shape, dtype=bool)
+    joint, val = _limits(geom, q)
+    idx = np.flatnonzero(joint >= 0)
+    if idx.size == 0:
+        return q, phi, conv, lifted
+    sub = pb.sub(idx)
+    best_q = np.full((idx.size, 6), np.nan)
+    best_phi = np.full((idx.size, 6), np.nan)
+    best_w = np.full(idx.size, -1)
+    for w in range(6):
+        moves = np.where(joint[idx] == 3, True, _ON_BOGIE[w] & (_RHO_OF[w] == joint[idx] - 4))
+        if not moves.any():
+            continue
+        k = np.flatnonzero(moves)
+        pbk = sub.sub(k)
+        wk = np.full(k.size, w)
+        qk, phik, ck, _ = _newton(pbk, q[idx[k]], phi[idx[k]], max_iter, (wk, joint[idx[k]], val[idx[k]]))
+        fr = pbk.frame(qk)
+        gphi, _ = pbk.global_phi(fr)
+        clear = pbk.clearance(fr, pbk.refine_phi(fr, gphi, steps=3))[:, w]
+        j2, _ = _limits(geom, qk)
+        ok = ck & (clear >= -1e-9) & ((j2 < 0) | (j2 == joint[idx[k]]))
+        # with the clamped joint exactly at its limit, _limits may report it again: allow that
+        better = ok & ((best_w[k] < 0) | (qk[:, 0] > best_q[k, 0]))
+        t = k[better]
+        best_q[t], best_phi[t], best_w[t] = qk[better], phik[better], w
+    good = best_w >= 0
+    q, phi, conv = q.copy(), phi.copy(), conv.copy()
+    q[idx[good]] = best_q[good]
+    phi[idx[good]] = best_phi[good]
+    lifted[idx[good], best_w[good]] = True
+    conv[idx[~good]] = False
+    return q, phi, conv, lifted
+
+
+def settle(
+    geom: RoverGeometry,
+    terrain: Terrain,
+    psi_internal: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    yaw: np.ndarray,
+    *,
+    coarse_every: int = 16,
+    max_iter: int = 40,
+    batch: int = 4096,
+) -> Settled:
+    """Settle the rover at poses (x, y, yaw) (N,) (world, internal frame yaw), module docstring."""
+    rig = Rig.of(geom, psi_internal)
+    x, y, yaw = (np.ascontiguousarray(a, dtype=float) for a in (x, y, yaw))
+    n = x.size
+    pb = _Problem(rig, terrain, x, y, yaw)
+    # 1. coarse poses in one batch from plane-fit guesses; those that fail are marched from their
+    #    predecessor (warm start, linear extrapolation)
+    ci = np.unique(np.r_[np.arange(0, n, max(1, coarse_every)), n - 1])
+    pc = pb.sub(ci)
+    qc, _, cc, _ = _newton(pc, _initial_guess(pc, rig), None, max_iter)
+    for j in np.flatnonzero(~cc):
+        if j == 0:
+            continue
+        q0 = qc[j - 1 : j]
+        if j >= 2 and cc[j - 1] and cc[j - 2]:
+            q0 = q0 + (qc[j - 1 : j] - qc[j - 2 : j - 1]) * (ci[j] - ci[j - 1]) / (ci[j - 1] - ci[j - 2])
+        qj, _, cj, _ = _newton(pb.sub(ci[j : j + 1]), q0, None, max_iter)
+        if not cj[0]:
+            qj, _, cj, _ = _newton(pb.sub(ci[j : j + 1]), qc[j - 1 : j], None, 4 * max_iter)
+        qc[j], cc[j] = qj[0], cj[0]
+    # 2. all poses in batches from the interpolated coarse solutions
+    qi = np.stack([np.interp(np.arange(n), ci, qc[:, k]) for k in range(6)], axis=1)
+    q = np.empty((n, 6))
+    phi = np.empty((n, 6))
+    conv = np.zeros(n, dtype=bool)
+    iters = np.zeros(n, dtype=int)
+    for a in range(0, n, batch):
+        s = np.arange(a, min(n, a + batch))
+        q[s], phi[s], conv[s], iters[s] = _newton(pb.sub(s), qi[s], None, max_iter)
+    # 3. stragglers: march them one by one from their converged predecessor
+    for i in np.flatnonzero(~conv):
+        prev = q[i - 1 : i] if i > 0 and conv[i - 1] else qi[i : i + 1]
+        qq, pp, cc, it = _newton(pb.sub(np.array([i])), prev, None, 4 * max_iter)
+        q[i], phi[i], conv[i], iters[i] = qq[0], pp[0], cc[0], it[0]
+    q, phi, conv, lifted = _apply_limits(geom, pb, q, phi, conv, max_iter)
+    clearance = np.where(lifted, pb.clearance(pb.frame(q), phi), 0.0)
+    return Settled(q, phi, clearance, lifted, conv, iters)
