@@ -119,7 +119,10 @@ class KinematicRun:
     - ``theta_dot_geometric``, ``theta_dot_paper`` (N, 6): ideal no-slip drive-motor rates, rad/s;
     - ``lifted`` (N, 6): wheel off the ground (a joint at its limit); its angles and rates are NaN;
     - ``converged`` (N,): the pose solve converged; ``smooth`` (N,): no contact jump (a rock edge)
-      and no lift change within the finite-difference stencil, so the derivatives are valid there.
+      and no lift change within the finite-difference stencil, so the derivatives are valid there;
+    - ``edge_distance`` (N,): travel (m) to the nearest contact jump or lift change (inf if none).
+      Just after a wheel meets a rock edge the pose can change very fast (a link nearly square to the
+      contact normal), so finite differences need a margin of a few cm there to reach 1e-6.
     """
 
     geom: RoverGeometry
@@ -144,6 +147,7 @@ class KinematicRun:
     lifted: np.ndarray
     converged: np.ndarray
     smooth: np.ndarray
+    edge_distance: np.ndarray
     fd_order: int = FD_ORDER
     info: dict[str, Any] = field(default_factory=dict)
 
@@ -212,6 +216,7 @@ class KinematicRun:
                 c[f"{name}_{w}"] = np.ascontiguousarray(a[:, i])
         c["converged"] = self.converged
         c["smooth"] = self.smooth
+        c["edge_distance"] = self.edge_distance
         return {k: np.ascontiguousarray(v) for k, v in c.items()}
 
     def metadata(self) -> dict[str, str]:
@@ -358,6 +363,10 @@ def _signals(
         m = (idx >= 0) & (idx < npad)
         near[idx[m]] |= bad[m]
     smooth = ~near[sl]
+    sj = 0.5 * (s[:-1] + s[1:])[jump]  # where each jump happens
+    edge = np.full(s[sl].shape, np.inf)
+    for a in range(0, sj.size, 256):  # blocks keep the (N, jumps) temporary small
+        edge = np.minimum(edge, np.abs(s[sl][:, None] - sj[None, a : a + 256]).min(axis=1))
 
     st_i = RoverState(
         omega=omega, beta=q[sl, 3], beta_dot=beta_dot, rho=q[sl, 4:6], rho_dot=rho_dot,
@@ -390,5 +399,6 @@ def _signals(
         lifted=perm(lifted),
         converged=res.converged[sl].copy(),
         smooth=smooth,
+        edge_distance=edge,
         info={"iterations_max": int(res.iterations.max()), "clearance_max": float(np.nanmax(res.clearance))},
     )

@@ -265,16 +265,16 @@ def _newton(
     q: np.ndarray,
     phi: np.ndarray | None,
     max_iter: int,
-    clamp: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    clamps: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...] = (),
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Batch Newton from ``q``; ``clamp = (wheel (N,), joint (N,), value (N,))`` replaces that
+    """Batch Newton from ``q``; each clamp ``(wheel (N,), joint (N,), value (N,))`` replaces that
     wheel's contact equation by ``q[joint] = value`` (a joint at its limit, that wheel lifted).
     Returns q, phi, converged (N,), iterations (N,)."""
     q = q.copy()
     n = q.shape[0]
     rows = np.arange(n)
-    if clamp is not None:
-        q[rows, clamp[1]] = clamp[2]
+    for _, j, v in clamps:
+        q[rows, j] = v
     fr = pb.frame(q)
     if phi is None:
         phi, _ = pb.global_phi(fr)
@@ -285,11 +285,10 @@ def _newton(
         for _ in range(max_iter):
             pb.set_attitude(q)
             r, J = pb.residual_jacobian(fr, phi)
-            if clamp is not None:
-                w = clamp[0]
-                r[rows, w] = q[rows, clamp[1]] - clamp[2]
+            for w, j, v in clamps:
+                r[rows, w] = q[rows, j] - v
                 J[rows, w, :] = 0.0
-                J[rows, w, clamp[1]] = 1.0
+                J[rows, w, j] = 1.0
             dq = _solve(J, r)
             dq = np.where(np.isfinite(dq), dq, 0.0)
             scale = np.max(np.abs(dq) / _MAX_STEP, axis=1)
@@ -308,8 +307,8 @@ def _newton(
         c_now = pb.clearance(fr, phi)
         c_glob = pb.clearance(fr, gphi)
         switch = c_glob < c_now - 1e-12
-        if clamp is not None:
-            switch[rows, clamp[0]] = False
+        for w, _, _ in clamps:
+            switch[rows, w] = False
         if not switch.any():
             break
         phi = np.where(switch, gphi, phi)
@@ -334,52 +333,76 @@ def _initial_guess(pb: _Problem, rig: Rig) -> np.ndarray:
     return q
 
 
-def _limits(geom: RoverGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Worst violated joint per pose (3 beta, 4 rho1, 5 rho2; -1 none) and its limit value."""
+def _violations(geom: RoverGeometry, q: np.ndarray) -> np.ndarray:
+    """(N, 3) signed violations of (beta, rho1, rho2): +1 / -1 past the upper / lower limit, else 0."""
     lim = np.array([geom.beta_limit, geom.rho_limit, geom.rho_limit])
-    excess = np.abs(q[:, 3:6]) - lim
-    j = np.argmax(excess, axis=1)
-    bad = excess[np.arange(q.shape[0]), j] > 0
-    val = np.sign(q[np.arange(q.shape[0]), 3 + j]) * lim[j]
-    return np.where(bad, 3 + j, -1), val
+    a = q[:, 3:6]
+    return np.where(a > lim * (1 + 1e-12), 1, np.where(a < -lim * (1 + 1e-12), -1, 0))
+
+
+#: wheels that each joint (beta, rho1, rho2) can lift when it is clamped at its limit
+_LIFTABLE = ((0, 1, 2, 3, 4, 5), (2, 4), (3, 5))
 
 
 def _apply_limits(
     geom: RoverGeometry, pb: _Problem, q: np.ndarray, phi: np.ndarray, conv: np.ndarray, max_iter: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Clamp a joint past its limit and lift one of the wheels it moves (module docstring)."""
-    lifted = np.zeros(q.shape, dtype=bool)
-    joint, val = _limits(geom, q)
-    idx = np.flatnonzero(joint >= 0)
-    if idx.size == 0:
-        return q, phi, conv, lifted
-    sub = pb.sub(idx)
-    best_q = np.full((idx.size, 6), np.nan)
-    best_phi = np.full((idx.size, 6), np.nan)
-    best_w = np.full(idx.size, -1)
-    for w in range(6):
-        moves = np.where(joint[idx] == 3, True, _ON_BOGIE[w] & (_RHO_OF[w] == joint[idx] - 4))
-        if not moves.any():
-            continue
-        k = np.flatnonzero(moves)
-        pbk = sub.sub(k)
-        wk = np.full(k.size, w)
-        qk, phik, ck, _ = _newton(pbk, q[idx[k]], phi[idx[k]], max_iter, (wk, joint[idx[k]], val[idx[k]]))
-        fr = pbk.frame(qk)
-        gphi, _ = pbk.global_phi(fr)
-        clear = pbk.clearance(fr, pbk.refine_phi(fr, gphi, steps=3))[:, w]
-        j2, _ = _limits(geom, qk)
-        ok = ck & (clear >= -1e-9) & ((j2 < 0) | (j2 == joint[idx[k]]))
-        # with the clamped joint exactly at its limit, _limits may report it again: allow that
-        better = ok & ((best_w[k] < 0) | (qk[:, 0] > best_q[k, 0]))
-        t = k[better]
-        best_q[t], best_phi[t], best_w[t] = qk[better], phik[better], w
-    good = best_w >= 0
+    """Clamp the joints past their limits and lift one wheel per clamped joint (module docstring).
+
+    Poses are grouped by their set of violated joints; every combination of one liftable wheel per
+    clamped joint is solved as a batch and the valid candidate (lifted wheels clear, the others
+    touching, no other limit passed) with the lowest body is kept. A pose whose candidates all pass
+    another limit has that joint clamped too, and is tried again (at most three joints)."""
+    import itertools
+
+    lim = np.array([geom.beta_limit, geom.rho_limit, geom.rho_limit])
     q, phi, conv = q.copy(), phi.copy(), conv.copy()
-    q[idx[good]] = best_q[good]
-    phi[idx[good]] = best_phi[good]
-    lifted[idx[good], best_w[good]] = True
-    conv[idx[~good]] = False
+    lifted = np.zeros(q.shape, dtype=bool)
+    active = _violations(geom, q)
+    todo = np.flatnonzero(active.any(axis=1))
+    for _ in range(3):
+        if todo.size == 0:
+            break
+        retry: list[int] = []
+        pats = {tuple(r) for r in active[todo]}
+        for pat in pats:
+            idx = todo[(active[todo] == np.array(pat)).all(axis=1)]
+            joints = [j for j in range(3) if pat[j] != 0]
+            sub = pb.sub(idx)
+            best_q = np.full((idx.size, 6), np.nan)
+            best_phi = np.full((idx.size, 6), np.nan)
+            best_lift = np.zeros((idx.size, 6), dtype=bool)
+            found = np.zeros(idx.size, dtype=bool)
+            worse = np.zeros((idx.size, 3), dtype=int)
+            for combo in itertools.product(*[_LIFTABLE[j] for j in joints]):
+                if len(set(combo)) < len(combo):
+                    continue
+                cl = tuple(
+                    (np.full(idx.size, w), np.full(idx.size, 3 + j), np.full(idx.size, pat[j] * lim[j]))
+                    for w, j in zip(combo, joints, strict=True)
+                )
+                qk, phik, ck, _ = _newton(sub, q[idx], phi[idx], max_iter, cl)
+                fr = sub.frame(qk)
+                gphi, _ = sub.global_phi(fr)
+                clear = sub.clearance(fr, sub.refine_phi(fr, gphi, steps=3))
+                v2 = _violations(geom, qk)
+                v2[:, joints] = 0
+                ok = ck & (clear[:, list(combo)] >= -1e-9).all(axis=1) & ~v2.any(axis=1)
+                worse |= np.where((ck & ~v2.any(axis=1))[:, None], 0, v2)
+                better = ok & (~found | (qk[:, 0] > best_q[:, 0]))
+                best_q[better], best_phi[better] = qk[better], phik[better]
+                best_lift[better] = False
+                for w in combo:
+                    best_lift[better, w] = True
+                found |= ok
+            q[idx[found]], phi[idx[found]] = best_q[found], best_phi[found]
+            lifted[idx[found]] = best_lift[found]
+            conv[idx[found]] = True
+            conv[idx[~found]] = False
+            more = ~found & worse.any(axis=1)
+            active[idx[more]] = np.where(active[idx[more]] != 0, active[idx[more]], worse[more])
+            retry.extend(idx[more].tolist())
+        todo = np.array(sorted(retry), dtype=int)
     return q, phi, conv, lifted
 
 
