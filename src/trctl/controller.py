@@ -227,7 +227,10 @@ def _speed_ratio(td: list[float], ref: list[float]) -> float:
 
 
 def _world_rates(omega: Sequence[float], roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
-    """wd R_bd omega with wd R_bd = R_z(yaw) R_y(pitch) R_x(roll) (conventions §10)."""
+    """wd R_bd omega with wd R_bd = R_z(yaw) R_y(pitch) R_x(roll) (conventions §10); NaN when an
+    attitude angle is not finite."""
+    if not (roll + pitch + yaw) * 0.0 == 0.0:
+        return _NAN, _NAN, _NAN
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
@@ -812,8 +815,10 @@ class Controller:
             self._t_last = t
 
         # ---- suspension rates (measured or from angles), plausibility of all rates
-        (bd, r1d, r2d), _ = self._rates_from_angles(t, dt_ok, gap, (beta, rho[0], rho[1]),
-                                                     (beta_m, rho_m[0], rho_m[1]))  # fmt: skip
+        meas = (beta_m, rho_m[0], rho_m[1])
+        if not (meas[0] + meas[1] + meas[2]) * 0.0 == 0.0 and any(math.isinf(m) for m in meas):
+            faults.append("infinite measured rate (the rate from the angles is used)")
+        (bd, r1d, r2d), _ = self._rates_from_angles(t, dt_ok, gap, (beta, rho[0], rho[1]), meas)
         lim_a, lim_s = P.max_attitude_rate, P.max_suspension_rate
         omega_k = [w if abs(w) <= lim_a else _NAN for w in omega]  # NaN fails every comparison
         bd_k, r1d_k, r2d_k = (v if abs(v) <= lim_s else _NAN for v in (bd, r1d, r2d))

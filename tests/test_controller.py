@@ -1,0 +1,386 @@
+"""trctl.Controller: kernels equal to the core, modes and fallbacks, rate filter, timeout, telemetry,
+and the never-raises property over >= 100,000 corrupted samples (issue 4 part B)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
+from trctl.controller import (
+    TELEMETRY_FIELDS,
+    Controller,
+    ControllerSample,
+    DriveStep,
+    _speed_ratio,
+    step_timeout,
+)
+from trctl.params import Algorithm, ControllerParams, ControlMode, TelemMode, TimeoutParams
+from trctl.telemetry import FIELDS, records_to_columns, speed_ratio
+
+CUR = RoverGeometry.preset("curiosity")
+PRESETS = ["curiosity", "perseverance", "osr"]
+
+
+def random_states(g: RoverGeometry, cmd: DriveCommand, n: int, seed: int, bad: float = 0.0) -> dict:
+    rng = np.random.default_rng(seed)
+    p = planar_rates(g, cmd)
+    d = dict(
+        omega=np.column_stack([rng.normal(0, 0.03, (n, 2)), p.omega_z + rng.normal(0, 0.005, n)]),
+        beta=rng.uniform(-0.3, 0.3, n),
+        beta_dot=rng.normal(0, 0.03, n),
+        rho=rng.uniform(-0.4, 0.4, (n, 2)),
+        rho_dot=rng.normal(0, 0.05, (n, 2)),
+        psi=p.psi + rng.normal(0, 0.02, (n, 6)),
+    )
+    if bad:
+        for a in d.values():
+            m = rng.random(a.shape) < bad
+            a[m] = rng.choice([np.nan, np.inf, -np.inf, 2.0, -3.0], m.sum())
+    return d
+
+
+@pytest.mark.parametrize("kernel", ["numba", "python"])
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("radius", [math.inf, 4.0, -2.5, 0.0])
+@pytest.mark.parametrize("direction", [1, -1])
+def test_controller_kernels_equal_core_on_random_and_bad_states(kernel, preset, radius, direction):
+    g = RoverGeometry.preset(preset)
+    cmd = DriveCommand(radius, direction)
+    n = 400
+    d = random_states(g, cmd, n, seed=hash((preset, radius, direction)) % 2**32, bad=0.01)
+    s = RoverState(**d)
+    fb = np.random.default_rng(3).uniform(-0.2, 0.2, (n, 6))
+    ca = contact_angles(g, s, cmd, fallback=fb)
+    w = wheel_rates(g, s, ca.eta, cmd)
+    c = Controller(g, kernel=kernel)
+    K = c._kernel
+    C = K.prepare(cmd)
+    for i in range(n):
+        o = K.run(C, d["omega"][i], d["beta"][i], d["beta_dot"][i], d["rho"][i], d["rho_dot"][i],
+                  d["psi"][i], fb[i], True)  # fmt: skip
+        np.testing.assert_allclose(o.eta, ca.eta[i], rtol=1e-9, atol=1e-12)
+        assert o.contact_fail == ca.failed[i].tolist()
+        np.testing.assert_allclose(o.theta_dot, w.theta_dot[i], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose([o.xdot, o.zdot, o.omega_z], [w.xdot[i], w.zdot[i], w.omega_z[i]],
+                                   rtol=1e-9, atol=1e-12)  # fmt: skip
+        assert o.fallback == bool(w.fallback[i])
+        if not w.fallback[i]:
+            assert o.limiting == w.limiting_wheel[i]
+            assert o.rate_fail == w.failed[i].tolist()
+
+
+def drive(c: Controller, step: DriveStep | None, n: int, t0: float = 0.0, **kw) -> list:
+    return [c.step(ControllerSample(time=t0 + k * 0.125, step=step, **kw)) for k in range(n)]
+
+
+def climbing_kw(g: RoverGeometry, step: DriveStep) -> dict:
+    """A state where TRCTL differs from planar (LF climbing): measured rates given."""
+    p = planar_rates(g, step.command())
+    return dict(omega=(0.0, -0.01, p.omega_z), beta=0.05, beta_dot=0.004, rho=(0.02, -0.01),
+                rho_dot=(0.003, 0.0), steer=tuple(p.psi), current=(0.3,) * 6)  # fmt: skip
+
+
+@pytest.mark.parametrize("side", [1, -1])
+@pytest.mark.parametrize("inside", [False, True])
+def test_icr_planar_fallback_at_049_not_051_m_from_a_middle_wheel(side, inside):
+    y_m = CUR.Y_om
+    for d, want in ((0.49, Algorithm.PLANAR), (0.51, Algorithm.ADAPTIVE)):
+        r = side * (y_m - d if inside else y_m + d)
+        step = DriveStep.with_radius(r, 1.0)
+        c = Controller(CUR)
+        o = drive(c, step, 3, **climbing_kw(CUR, step))[-1]
+        assert o.algorithm == want and o.telemetry["f_trctl_algorithm"] == int(want)
+        p = planar_rates(CUR, step.command())
+        if want == Algorithm.PLANAR:
+            np.testing.assert_array_equal(o.theta_dot, p.theta_dot)
+        else:
+            assert np.abs(o.theta_dot - p.theta_dot).max() > 1e-4  # TRCTL really ran
+        assert o.telemetry["f_trctl_active"]
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_arc_of_99_mm_is_planar_and_101_mm_adaptive(direction):
+    for L, want in ((0.099, Algorithm.PLANAR), (0.101, Algorithm.ADAPTIVE)):
+        step = DriveStep.arc(direction * L, 0.01)
+        c = Controller(CUR)
+        o = drive(c, step, 2, **climbing_kw(CUR, step))[-1]
+        assert o.algorithm == want and o.telemetry["f_trctl_algorithm"] == int(want)
+
+
+def test_turn_in_place_is_planar_and_ends_at_its_heading():
+    step = DriveStep.turn_in_place(math.radians(10))
+    c = Controller(CUR)
+    p = planar_rates(CUR, step.command())
+    outs = drive(c, step, 400, **climbing_kw(CUR, step))
+    assert all(o.algorithm == Algorithm.PLANAR for o in outs)
+    np.testing.assert_array_equal(outs[0].theta_dot, p.theta_dot)
+    n_drive = sum(o.driving for o in outs)
+    assert outs[-1].step_done and not outs[-1].driving and not outs[-1].theta_dot.any()
+    assert n_drive == math.ceil(math.radians(10) / abs(p.omega_z) / 0.125)
+
+
+def test_trctl_disabled_and_forced_planar_are_flagged():
+    step = DriveStep.arc(1.0, 0.1)
+    kw = climbing_kw(CUR, step)
+    p = planar_rates(CUR, step.command())
+    off = drive(Controller(CUR, ControllerParams(trctl_enabled=False)), step, 2, **kw)[-1]
+    assert not off.telemetry["f_trctl_active"] and off.algorithm == Algorithm.PLANAR
+    np.testing.assert_array_equal(off.theta_dot, p.theta_dot)
+    forced = drive(Controller(CUR, ControllerParams(algorithm="planar")), step, 2, **kw)[-1]
+    assert forced.telemetry["f_trctl_active"] and forced.telemetry["f_trctl_algorithm"] == 1
+    on = drive(Controller(CUR), step, 2, **kw)[-1]
+    assert on.telemetry["f_trctl_algorithm"] == 0 and on.telemetry["f_trctl_speed_ratio"] < 1.0
+
+
+def test_failed_contact_angle_holds_last_good_value_and_sample_goes_planar():
+    step = DriveStep.arc(1.0, 0.0)
+    kw = climbing_kw(CUR, step)
+    c = Controller(CUR)
+    good = drive(c, step, 3, **kw)[-1]
+    steer = list(kw["steer"])
+    steer[0] = math.nan  # LF steering sensor dropout
+    bad = c.step(ControllerSample(time=0.375, step=step, **{**kw, "steer": tuple(steer)}))
+    t = bad.telemetry
+    assert t["f_contact_fail_lf"] and not any(
+        t[f"f_contact_fail_{s}"] for s in ("rf", "lm", "rm", "lr", "rr")
+    )
+    assert t["f_contact_angle_lf"] == good.telemetry["f_contact_angle_lf"]
+    assert t["f_rate_fail_lf"] and t["f_input_fault"] and bad.algorithm == Algorithm.PLANAR
+    np.testing.assert_array_equal(bad.theta_dot, planar_rates(CUR, step.command()).theta_dot)
+    again = c.step(ControllerSample(time=0.5, step=step, **kw))
+    assert again.algorithm == Algorithm.ADAPTIVE and not again.input_fault
+
+
+def test_rates_from_angles_converge_to_the_true_rate_and_measured_rates_win():
+    step = DriveStep.arc(5.0)
+    c = Controller(CUR, ControllerParams(rate_filter_tau=0.25))
+    rate = 0.02
+    outs = [c.step(ControllerSample(time=k * 0.125, beta=rate * k * 0.125, rho=(-rate * k * 0.125, 0.0),
+                                    step=step)) for k in range(40)]  # fmt: skip
+    assert outs[-1].telemetry["f_differential_rate"] == pytest.approx(rate, rel=1e-6)
+    assert outs[-1].telemetry["f_bogie_l_rate"] == pytest.approx(-rate, rel=1e-6)
+    # after one sample, a first-order filter has covered a = dt / (tau + dt) of the step
+    assert outs[1].telemetry["f_differential_rate"] == pytest.approx(rate * 0.125 / 0.375)
+    m = c.step(ControllerSample(time=5.0, beta=0.1, beta_dot=-0.3, rho=(0.0, 0.0), step=step))
+    assert m.telemetry["f_differential_rate"] == -0.3
+
+
+def test_repeated_backward_and_gapped_times_are_flagged_and_never_divide_by_zero():
+    step = DriveStep.arc(5.0)
+    c = Controller(CUR)
+    for k in range(8):
+        c.step(ControllerSample(time=k * 0.125, beta=0.01 * k, step=step))
+    r0 = c._rate_est[0]
+    rep = c.step(ControllerSample(time=0.875, beta=0.5, step=step))
+    back = c.step(ControllerSample(time=0.5, beta=-0.5, step=step))
+    for o in (rep, back):
+        assert o.input_fault and o.telemetry["f_differential_rate"] == r0
+        assert np.isfinite(o.theta_dot).all()
+    odo = c.odometry
+    gap = c.step(ControllerSample(time=100.0, beta=0.2, step=step))
+    assert gap.input_fault and gap.telemetry["f_differential_rate"] == 0.0
+    # the previous command held over the gap, counted for at most max_dt
+    assert c.odometry - odo == pytest.approx(abs(back.telemetry["xdot_cmd"]) * c.params.max_dt)
+    ok = c.step(ControllerSample(time=100.125, beta=0.2, step=step))
+    assert not ok.input_fault
+
+
+def test_straight_step_ends_at_its_length_with_odometry_from_the_command():
+    step = DriveStep.arc(0.5)
+    c = Controller(CUR)
+    outs = drive(c, step, 120)
+    v = CUR.R_w * CUR.theta_dot_max
+    n = sum(o.driving for o in outs)
+    assert n == math.ceil(0.5 / v / 0.125)
+    assert outs[-1].step_done and not outs[-1].theta_dot.any()
+    assert outs[-1].telemetry["odometry"] == pytest.approx(n * 0.125 * v)
+    assert not any(o.fault_timeout for o in outs)
+
+
+def test_step_timeout_formula_and_sol_1786_like_fault_stops_the_step():
+    step = DriveStep.arc(1.0)
+    assert step_timeout(CUR, step, ControllerParams()) == pytest.approx(1.3 * 1.0 / 0.04 / 0.9 + 2.0)
+    tight = ControllerParams(timeout=TimeoutParams(expected_speed_ratio=1.0, margin=1.0, pad=0.0))
+    # flat ground: speed ratio 1, the step finishes inside even the tightest timeout
+    assert not any(o.fault_timeout for o in drive(Controller(CUR, tight), step, 240))
+    # climbing state throughout: TRCTL drives slower than planar, the step runs out of time
+    c = Controller(CUR, tight)
+    outs = drive(c, step, 240, **climbing_kw(CUR, step))
+    k = next(i for i, o in enumerate(outs) if o.fault_timeout)
+    assert k * 0.125 == pytest.approx(25.0, abs=0.2)
+    assert all(o.fault_timeout and not o.theta_dot.any() for o in outs[k:])
+    assert outs[k].telemetry["f_fault_timeout"] and not outs[k].telemetry["f_trctl_active"]
+    assert outs[-1].telemetry["odometry"] < 1.0
+    nxt = c.step(ControllerSample(time=40.0, step=DriveStep.arc(1.0, step_id=1), **climbing_kw(CUR, step)))
+    assert not nxt.fault_timeout and nxt.theta_dot.any()
+
+
+def test_undrivable_step_raises_at_acceptance_and_is_flagged_mid_drive():
+    bad = DriveStep.with_radius(CUR.Y_of, 1.0)  # RF would steer 90 deg
+    c = Controller(CUR)
+    with pytest.raises(ValueError, match="steering"):
+        c.start_step(bad)
+    o = c.step(ControllerSample(time=0.0, step=bad))
+    assert o.input_fault and "command rejected" in o.fault and not o.theta_dot.any()
+    o2 = c.step(ControllerSample(time=0.125, step=bad))
+    assert o2.input_fault and not o2.theta_dot.any()
+
+
+def test_pos_mode_integrates_the_commanded_rates():
+    step = DriveStep.arc(2.0, 0.3)
+    c = Controller(CUR, ControllerParams(control_mode="pos"))
+    outs = drive(c, step, 10, **climbing_kw(CUR, step))
+    want = sum(o.theta_dot for o in outs[:-1]) * 0.125 + outs[-1].theta_dot * 0.125
+    np.testing.assert_allclose(outs[-1].wheel_pos_cmd, want, rtol=1e-12)
+    assert outs[-1].telemetry["f_trctl_control_mode"] == int(ControlMode.POS)
+    rate = drive(Controller(CUR), step, 2)[-1]
+    assert np.isnan(rate.wheel_pos_cmd).all()
+
+
+def test_world_and_rover_telemetry_modes_fill_one_triple():
+    step = DriveStep.arc(1.0)
+    kw = dict(omega=(0.01, 0.02, 0.03), yaw=math.pi / 2)
+    w = drive(Controller(CUR), step, 1, **kw)[0].telemetry
+    # yaw 90 deg: body x is world y, body y is world -x (conventions §10)
+    assert (w["f_world_x_rate"], w["f_world_y_rate"], w["f_world_z_rate"]) == pytest.approx(
+        (-0.02, 0.01, 0.03)
+    )
+    assert math.isnan(w["f_rover_x_rate"])
+    r = drive(Controller(CUR, ControllerParams(telem_mode="rover")), step, 1, **kw)[0].telemetry
+    assert (r["f_rover_x_rate"], r["f_rover_z_rate"]) == (0.01, 0.03) and math.isnan(r["f_world_y_rate"])
+    assert r["f_trctl_telem_mode"] == int(TelemMode.ROVER)
+
+
+def test_record_has_exactly_the_telemetry_fields_and_converts_to_columns():
+    step = DriveStep.arc(1.0, 0.2)
+    recs = [o.telemetry for o in drive(Controller(CUR), step, 5, **climbing_kw(CUR, step))]
+    assert set(TELEMETRY_FIELDS) == {f.name for f in FIELDS} and list(recs[0]) == list(TELEMETRY_FIELDS)
+    cols = records_to_columns(recs)
+    assert cols["f_trctl_active"].dtype == bool and cols["limiting_wheel"].dtype == np.int64
+    cm = np.column_stack([cols[f"f_wheel_rate_cmd_{s}"] for s in ("lf", "rf", "lm", "rm", "lr", "rr")])
+    td = np.column_stack([cols[f"f_theta_dot_cmd_{s}"] for s in ("lf", "rf", "lm", "rm", "lr", "rr")])
+    np.testing.assert_allclose(cm, td * CUR.R_w * 100)
+
+
+def test_scalar_speed_ratio_equals_telemetry_speed_ratio():
+    rng = np.random.default_rng(7)
+    cmd = rng.uniform(-0.2, 0.2, (3000, 6))
+    ref = rng.uniform(-0.2, 0.2, (3000, 6))
+    cmd[rng.random(cmd.shape) < 0.1] = 0.0
+    ref[rng.random(ref.shape) < 0.1] = 0.0
+    cmd[:50] = np.round(cmd[:50], 1)  # ties
+    want = speed_ratio(cmd, ref)
+    got = np.array([_speed_ratio(list(a), list(b)) for a, b in zip(cmd, ref, strict=True)])
+    np.testing.assert_array_equal(got, want)
+
+
+# ---------------------------------------------------------------------------------------------- property
+N_PER_EXAMPLE = 1000
+
+
+def _expected_faults(g, P, t, om, beta, rho, bdm, rdm, steer, cur, att) -> tuple[np.ndarray, np.ndarray]:
+    """Independent, vectorised statement of what must be flagged: (input fault, bad state) per sample.
+    A bad state (an input of the kinematics) must never reach TRCTL."""
+    time_bad = np.zeros(t.size, dtype=bool)
+    t_last = math.nan
+    for i, ti in enumerate(t.tolist()):
+        if not math.isfinite(ti):
+            time_bad[i] = True
+            continue
+        if math.isfinite(t_last):
+            time_bad[i] = ti <= t_last or ti - t_last > P.max_dt
+            if ti <= t_last:
+                continue
+        t_last = ti
+    with np.errstate(invalid="ignore"):
+        state_ok = (
+            np.isfinite(om).all(axis=1)
+            & (np.abs(om) <= P.max_attitude_rate).all(axis=1)
+            & (np.abs(beta) <= g.beta_limit)
+            & (np.abs(rho) <= g.rho_limit).all(axis=1)
+            & (np.abs(steer) < math.pi / 2 - 1e-3).all(axis=1)
+            & ~((np.abs(bdm) > P.max_suspension_rate) & np.isfinite(bdm))
+            & ~((np.abs(rdm) > P.max_suspension_rate) & np.isfinite(rdm)).any(axis=1)
+        )
+    # NaN means "not measured" (the rate comes from the angles); an infinite measurement is a fault
+    other_bad = np.isinf(bdm) | np.isinf(rdm).any(axis=1)
+    other_bad |= ~(np.isfinite(cur).all(axis=1) & np.isfinite(att).all(axis=1))
+    return time_bad | ~state_ok | other_bad, ~state_ok
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    preset=st.sampled_from(PRESETS),
+    bad=st.sampled_from([0.0, 0.002, 0.02, 0.2]),
+    measured=st.booleans(),
+    kind=st.sampled_from(["arc", "straight", "turn", "short", "icr"]),
+    mode=st.sampled_from(["rate", "pos"]),
+)
+def test_controller_never_raises_commands_finite_within_cap_and_faults_flagged(
+    seed, preset, bad, measured, kind, mode
+):
+    """100 examples x 1000 samples = 100,000 samples with NaN/inf, out-of-range angles, repeated,
+    backward and dropped timestamps."""
+    g = RoverGeometry.preset(preset)
+    rng = np.random.default_rng(seed)
+    P = ControllerParams(control_mode=mode)
+    c = Controller(g, P)
+    n = N_PER_EXAMPLE
+    dt = np.full(n, 0.125)
+    dt[rng.random(n) < 0.05] *= rng.integers(2, 4)  # dropped samples
+    t = np.cumsum(dt)
+    t[rng.random(n) < 0.02] -= rng.choice([0.0, 0.125, 0.5])  # repeated / backward (against the next)
+    t[rng.random(n) < 0.005] += 50.0  # glitch forward (gap)
+    steps = {
+        "arc": DriveStep.arc(3.0, 0.4, 1),
+        "straight": DriveStep.arc(-2.0, 0.0, 2),
+        "turn": DriveStep.turn_in_place(-0.5, 3),
+        "short": DriveStep.arc(0.05, 0.01, 4),
+        "icr": DriveStep.with_radius(g.user_wheel_positions[2, 1] - 0.3 * math.copysign(1, g.Y_om), 2.0, 5),
+    }
+    step = steps[kind]
+    c.start_step(step)
+    p = planar_rates(g, step.command())
+    om = rng.normal(0, 0.05, (n, 3)) + [0, 0, p.omega_z]
+    beta = rng.normal(0, 0.1, n)
+    rho = rng.normal(0, 0.15, (n, 2))
+    bdm = rng.normal(0, 0.05, n) if measured else np.full(n, np.nan)
+    rdm = rng.normal(0, 0.05, (n, 2)) if measured else np.full((n, 2), np.nan)
+    steer = p.psi + rng.normal(0, 0.01, (n, 6))
+    cur = rng.uniform(0, 1, (n, 6))
+    att = rng.normal(0, 0.1, (n, 3))
+    pool = np.array([np.nan, np.inf, -np.inf, 1e300, -4.0, 3.0])
+    for a in (om, beta, rho, bdm, rdm, steer, cur, att, t):
+        m = rng.random(a.shape) < bad
+        a[m] = rng.choice(pool, m.sum())
+    want_fault, state_bad = _expected_faults(g, P, t, om, beta, rho, bdm, rdm, steer, cur, att)
+    idle = rng.random(n) < 0.01
+    L = [a.tolist() for a in (t, om, beta, rho, bdm, rdm, steer, cur, att)]
+    outs = []
+    for i in range(n):
+        outs.append(c.step(ControllerSample(
+            time=L[0][i], omega=L[1][i], roll=L[8][i][0], pitch=L[8][i][1], yaw=L[8][i][2], beta=L[2][i],
+            rho=L[3][i], beta_dot=L[4][i], rho_dot=L[5][i], steer=L[6][i], current=L[7][i],
+            step=None if idle[i] else step)))  # fmt: skip
+    assert c.internal_errors == 0
+    td = np.array([o.theta_dot for o in outs])
+    assert np.isfinite(td).all() and (np.abs(td) <= g.theta_dot_max).all()
+    assert np.isfinite([o.steer_cmd for o in outs]).all()
+    if mode == "pos":
+        assert np.isfinite([o.wheel_pos_cmd for o in outs]).all()
+    cols = records_to_columns([o.telemetry for o in outs])
+    flagged = cols["f_input_fault"]
+    assert (flagged == np.array([o.input_fault for o in outs])).all()
+    assert flagged[want_fault].all()  # every fault flagged
+    driving = np.array([o.driving for o in outs])
+    assert (cols["f_trctl_algorithm"][state_bad & driving] == int(Algorithm.PLANAR)).all()
+    sr = cols["f_trctl_speed_ratio"]
+    assert ((sr >= 0) & (sr <= 1)).all()
+    for pre in ("f_theta_dot_cmd", "f_contact_angle", "f_wheel_rate_cmd", "f_wheel_rate_ack"):
+        assert np.isfinite([cols[f"{pre}_{s}"] for s in ("lf", "lm", "lr", "rf", "rm", "rr")]).all()
+    if bad >= 0.02:
+        assert flagged.any()
