@@ -59,7 +59,7 @@ def test_lm_wheelie_is_detected_corrected_downwards_and_clears(direction):
         flags.append(fl)
         lr.append(td[LR])
         assert max(abs(v) for v in td) <= cap * (1 + 1e-12)
-        assert td[LM] == base[LM] * f and td[LF := 0] == base[LF] * f  # only LR is re-commanded
+        assert td[LM] == base[LM] * f and td[0] == base[0] * f  # only LR is re-commanded
     flags = np.array(flags)
     lr = np.array(lr)
     on = flags[:, 0]
@@ -68,11 +68,7 @@ def test_lm_wheelie_is_detected_corrected_downwards_and_clears(direction):
     assert rho_l[first] > p.angle_threshold and rho_dot[first] > p.rate_threshold and cur[first, LM] < 0.15
     assert not on[:first].any() and not flags[:, 1:].any()
     # the correction lowers LM: LR's signed rate goes down (slower forward, faster in reverse)
-    assert (
-        (lr[on] < direction * cap * 0.9 * 1.0 + 1e-15).all() if direction > 0 else (lr[on] <= base[LR]).all()
-    )
-    assert (np.sign(lr[on] - base[LR] * np.ones(on.sum())) <= 0).all()
-    assert (lr[on] != base[LR]).any()
+    assert (lr[on] - base[LR] <= 0).all() and (lr[on] < base[LR]).any()
     # held while the bogie is still high (rate fell to 0), cleared once LM is loaded again
     assert on[(t > 2.1) & (t < 4.0)].all()
     assert not on[t >= 5.0].any()
