@@ -18,6 +18,7 @@ _COMMANDS: dict[str, str] = {
     "info": "trctl.analysis.summary:info",
     "simulate": "trctl.analysis.compare:simulate",
     "compare": "trctl.analysis.compare:compare",
+    "replay": "trctl.replay:replay_command",
 }
 
 

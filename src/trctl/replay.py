@@ -1,0 +1,239 @@
+"""Replay a recorded sensor log through ``trctl.Controller`` and write its telemetry (``trctl replay``).
+
+Sensor log schema: a column table (CSV, Parquet or MCAP read by ``trctl.logs.read_table``; MCAP topic
+``sensors`` or the file's only topic), one row per 8 Hz sample, user frame (conventions §4, §6, §10):
+
+| column | unit | required | meaning |
+|---|---|---|---|
+| ``time`` | s | yes | sample time |
+| ``omega_x``, ``omega_y``, ``omega_z`` | rad/s | yes | body attitude rates |
+| ``roll``, ``pitch``, ``yaw`` | rad | yes | attitude (Z-Y-X, §10) |
+| ``differential``, ``bogie_l``, ``bogie_r`` | rad | yes | beta, rho (left, right) |
+| ``differential_rate``, ``bogie_l_rate``, ``bogie_r_rate`` | rad/s | no | measured rates (1) |
+| ``steer_lf`` ... ``steer_rr`` | rad | yes | measured steering angles (six suffixes lf, lm, lr, rf, rm, rr) |
+| ``current_lf`` ... ``current_rr`` | A | yes | drive currents |
+| ``step_id`` | | yes | drive step; < 0 (or non-finite) when not driving |
+| ``step_length`` | m | yes | the step's signed length L |
+| ``step_delta_heading`` | rad | yes | the step's delta heading (> 0 right); L = 0: turn in place |
+
+(1) absent or NaN: computed from the angles (``trctl.controller``, "calculated rates").
+
+A step starts when ``(step_id, step_length, step_delta_heading)`` changes. A row whose primitive
+cannot be driven (both 0, non-finite, steering beyond limits) is rejected by the controller, flagged
+(``f_input_fault``) and gets zero rates; bad sensor values are the controller's ordinary flagged
+fallbacks. A file that cannot be read, lacks a column, or holds no rows is an error: one line on
+stderr, exit status 1, no output file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import click
+import numpy as np
+
+from .cli import _geometry, with_geometry
+from .controller import Controller, ControllerSample, DriveStep
+from .geometry import RoverGeometry
+from .params import ControllerParams
+
+__all__ = ["SENSOR_COLUMNS", "OPTIONAL_COLUMNS", "ReplayResult", "replay", "replay_command"]
+
+_SUFFIXES = ("lf", "rf", "lm", "rm", "lr", "rr")  # trctl's wheel order (conventions §2)
+#: Required sensor-log columns.
+SENSOR_COLUMNS: tuple[str, ...] = (
+    "time", "omega_x", "omega_y", "omega_z", "roll", "pitch", "yaw", "differential", "bogie_l", "bogie_r",
+    *(f"steer_{s}" for s in _SUFFIXES), *(f"current_{s}" for s in _SUFFIXES),
+    "step_id", "step_length", "step_delta_heading",
+)  # fmt: skip
+#: Optional columns (measured suspension rates).
+OPTIONAL_COLUMNS: tuple[str, ...] = ("differential_rate", "bogie_l_rate", "bogie_r_rate")
+
+
+@dataclass(frozen=True)
+class _RejectedStep:
+    """A primitive from the log that is not a valid ``DriveStep``; the controller rejects it (flagged)."""
+
+    step_id: int
+    length: float
+    delta_heading: float
+    reason: str
+
+    def __str__(self) -> str:
+        return self.reason
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """Telemetry ``columns`` (``trctl.telemetry`` schema), the number of samples and the controller's
+    internal-error count (0 unless a bug was caught by the never-raise guard)."""
+
+    columns: dict[str, np.ndarray]
+    n_samples: int
+    internal_errors: int
+    seconds: float
+
+
+def _col(columns: Mapping[str, np.ndarray], name: str, n: int) -> list[float]:
+    a = np.asarray(columns[name])
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"column {name!r}: expected numbers, got {a.dtype}")
+    return a.astype(np.float64).tolist()
+
+
+def replay(
+    columns: Mapping[str, np.ndarray], geom: RoverGeometry, params: ControllerParams | None = None
+) -> ReplayResult:
+    """Run a fresh controller over every row of a sensor log (module docstring for the columns).
+
+    Raises ``ValueError`` naming the first missing or non-numeric column, or for an empty table; the
+    per-sample controller itself never raises."""
+    from .telemetry import records_to_columns
+
+    missing = [c for c in SENSOR_COLUMNS if c not in columns]
+    if missing:
+        raise ValueError(f"sensor log lacks column(s) {', '.join(missing)} (see trctl replay --help)")
+    n = len(np.asarray(columns["time"]))
+    if n == 0:
+        raise ValueError("sensor log has no rows")
+    L = {c: _col(columns, c, n) for c in SENSOR_COLUMNS}
+    nan = [math.nan] * n
+    for c in OPTIONAL_COLUMNS:
+        L[c] = _col(columns, c, n) if c in columns else nan
+    steer = list(zip(*(L[f"steer_{s}"] for s in _SUFFIXES), strict=True))
+    current = list(zip(*(L[f"current_{s}"] for s in _SUFFIXES), strict=True))
+    omega = list(zip(L["omega_x"], L["omega_y"], L["omega_z"], strict=True))
+    rho = list(zip(L["bogie_l"], L["bogie_r"], strict=True))
+    rho_dot = list(zip(L["bogie_l_rate"], L["bogie_r_rate"], strict=True))
+
+    c = Controller(geom, params)
+    steps: dict[tuple[float, float, float], DriveStep | _RejectedStep | None] = {}
+    records = []
+    t0 = time.perf_counter()
+    for i in range(n):
+        key = (L["step_id"][i], L["step_length"][i], L["step_delta_heading"][i])
+        if key not in steps:
+            steps[key] = _step_of(*key)
+        records.append(
+            c.step(
+                ControllerSample(
+                    time=L["time"][i], omega=omega[i], roll=L["roll"][i], pitch=L["pitch"][i],
+                    yaw=L["yaw"][i], beta=L["differential"][i], rho=rho[i],
+                    beta_dot=L["differential_rate"][i], rho_dot=rho_dot[i], steer=steer[i],
+                    current=current[i], step=steps[key],  # type: ignore[arg-type]
+                )
+            ).telemetry
+        )  # fmt: skip
+    seconds = time.perf_counter() - t0
+    return ReplayResult(records_to_columns(records), n, c.internal_errors, seconds)
+
+
+def _step_of(sid: float, length: float, dh: float) -> DriveStep | _RejectedStep | None:
+    if not math.isfinite(sid) or sid < 0:
+        return None
+    try:
+        return DriveStep(length, dh, int(sid))
+    except ValueError as e:
+        return _RejectedStep(int(sid), length, dh, str(e))
+
+
+def summary(res: ReplayResult) -> dict[str, Any]:
+    """Machine-readable figures of a replay (``--json``)."""
+    from .telemetry import mean_speed_ratio
+    from .wheelie import wheelie_events
+
+    cols = res.columns
+    active = cols["f_trctl_active"]
+    w = wheelie_events(
+        cols["time"], cols["odometry"],
+        np.column_stack([cols[k] for k in ("f_wheelie_lm", "f_wheelie_lr", "f_wheelie_rm", "f_wheelie_rr")]),
+    )  # fmt: skip
+    msr, used = mean_speed_ratio(cols, return_count=True)
+
+    def num(x: float) -> float | None:
+        return float(x) if math.isfinite(x) else None
+
+    return {
+        "samples": res.n_samples,
+        "active_samples": int(active.sum()),
+        "adaptive_samples": int((active & (cols["f_trctl_algorithm"] == 0)).sum()),
+        "mean_speed_ratio": num(msr),
+        "speed_ratio_samples": int(used),
+        "odometry_m": num(float(cols["odometry"][-1])),
+        "input_fault_samples": int(cols["f_input_fault"].sum()),
+        "timeout_fault": bool(cols["f_fault_timeout"].any()),
+        "wheelie_events": w.n_events,
+        "mean_wheelie_duration_s": num(w.mean_duration),
+        "mean_wheelie_distance_m": num(w.mean_distance),
+        "internal_errors": res.internal_errors,
+        "controller_seconds": res.seconds,
+        "samples_per_s": res.n_samples / res.seconds if res.seconds > 0 else None,
+    }
+
+
+@click.command("replay")
+@click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False))
+@click.option(
+    "--out",
+    "out_path",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Telemetry file to write (.parquet, .csv or .mcap).",
+)
+@with_geometry
+@click.option(
+    "--params",
+    "params_file",
+    type=click.Path(dir_okay=False),
+    help="Controller parameter TOML (trctl.params; defaults otherwise).",
+)
+@click.option(
+    "--topic", default=None, help="MCAP topic of the sensor log (default: the only one, or 'sensors')."
+)
+@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary as JSON.")
+def replay_command(input_path: str, out_path: str, preset: str, geometry_file: str | None,
+                   params_file: str | None, topic: str | None, as_json: bool) -> None:  # fmt: skip
+    """Run the 8 Hz TRCTL controller over a recorded sensor log (CSV, Parquet or MCAP) and write its
+    telemetry (paper Table 1 fields). Columns: see the trctl.replay module docstring or the user guide."""
+    from .logs import LogError, read_table, write_table
+
+    g = _geometry(preset, geometry_file)
+    try:
+        params = ControllerParams.load(params_file) if params_file else ControllerParams()
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+    try:
+        if topic is None and input_path.lower().endswith(".mcap"):
+            try:
+                table = read_table(input_path, topic="sensors")
+            except LogError as e:
+                if "no topic" not in str(e):
+                    raise
+                table = read_table(input_path)
+        else:
+            table = read_table(input_path, topic=topic)
+        res = replay(table.columns, g, params)
+    except (LogError, ValueError) as e:
+        raise click.ClickException(f"{input_path}: {e}" if input_path not in str(e) else str(e)) from None
+    meta = {"source": str(input_path), "rover": g.name, "params": json.dumps(params.to_dict())}
+    try:
+        write_table(out_path, res.columns, metadata=meta, topic="telemetry")
+    except (LogError, ValueError, OSError) as e:
+        raise click.ClickException(f"{out_path}: {e}") from None
+    s = summary(res)
+    if as_json:
+        click.echo(json.dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))
+        return
+    msr = s["mean_speed_ratio"]
+    click.echo(
+        f"{input_path}: {s['samples']} samples -> {out_path}; TRCTL active {s['active_samples']}, "
+        f"mean speed ratio {'n/a' if msr is None else f'{msr:.3f}'}, "
+        f"odometry {s['odometry_m'] or 0.0:.2f} m, "
+        f"input faults {s['input_fault_samples']}, timeout {'yes' if s['timeout_fault'] else 'no'}, "
+        f"wheelie detections {s['wheelie_events']}"
+    )
