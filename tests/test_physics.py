@@ -156,3 +156,46 @@ def test_complex_terrain_smoke_run_trctl_lowers_leading_wheel_torque():
         assert not any(st["timeout"] for st in r.steps)
         res[on] = np.abs(s["torque"][m]).mean(axis=0)
     assert res[True][[0, 1]].mean() < res[False][[0, 1]].mean()
+
+
+def test_trctl_off_is_the_controller_with_trctl_disabled_giving_planar_rates():
+    from trctl import DriveCommand, planar_rates
+
+    p = Plant(G)
+    p.place()
+    p.settle(0.5)
+    r = run_drive(p, [Arc(0.4, math.radians(5.0))], DriveOptions(trctl=False))
+    tm = r.telemetry
+    assert not tm["f_trctl_active"].any()
+    assert (tm["f_trctl_algorithm"] == 1).all()  # PLANAR
+    s = r.samples
+    ref = planar_rates(G, DriveCommand(0.4 / math.radians(5.0), 1)).theta_dot
+    assert np.allclose(s["rate_cmd"][s["driving"]], ref, atol=1e-12)
+    # the controller ends the step on its commanded odometry; slip on flat ground is tiny
+    assert r.steps[0]["commanded_odometry"] == pytest.approx(0.4, abs=0.01)
+    assert r.steps[0]["travelled"] == pytest.approx(0.4, abs=0.02)
+
+
+def test_physics_run_telemetry_round_trips_through_logs_and_is_summarised(tmp_path):
+    from trctl.analysis.summary import summarize
+    from trctl.logs import read_table, write_table
+    from trctl.sim.drive import telemetry_table
+
+    p = Plant(G)
+    p.place()
+    p.settle(0.5)
+    r = run_drive(p, [Arc(0.5)], DriveOptions(trctl=True))
+    cols = telemetry_table(r)
+    path = write_table(tmp_path / "run.parquet", cols, metadata={"scenario": "flat"})
+    back = read_table(path).columns
+    assert list(back) == list(cols)
+    for k in ("f_trctl_active", "f_theta_dot_cmd_lf", "load_lm", "sim_x"):
+        assert np.array_equal(back[k], cols[k], equal_nan=True)
+    summ = summarize(back)
+    assert summ["distance_m"] == pytest.approx(0.5, abs=0.02)
+    # TRCTL on flat ground drives at the planar rates: speed ratio 1
+    assert summ["mean_speed_ratio"] == pytest.approx(1.0, abs=0.01)
+    # the ground truth per cycle is the state the controller sensed: loads carry the weight
+    drv = back["driving"]
+    load = np.stack([back[f"normal_{w}"] for w in ("lf", "lm", "lr", "rf", "rm", "rr")], axis=1)[drv]
+    assert load.sum(axis=1).mean() == pytest.approx(318.0 * 9.81, rel=0.02)
