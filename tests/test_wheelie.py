@@ -168,7 +168,7 @@ def test_wheelie_events_count_durations_and_distances():
     assert s.n_events == 3
     np.testing.assert_allclose(s.durations, [2.5, 1.0, 1.125])
     assert s.mean_duration == pytest.approx((2.5 + 1.0 + 1.125) / 3)
-    assert s.mean_distance == pytest.approx(((50 - 10) + (90 - 50)) / 2 * 0.125 * 0.04)
+    assert s.mean_distance == pytest.approx(99 * 0.125 * 0.04 / 3)  # distance per detection
     none = wheelie_events(t, odo, np.zeros(100, dtype=bool))
     assert none.n_events == 0 and math.isnan(none.mean_duration) and math.isnan(none.mean_distance)
     with pytest.raises(ValueError):

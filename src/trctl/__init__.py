@@ -13,7 +13,9 @@ Frames and signs: ``docs/conventions.md``.
 
 from .ackermann import PlanarRates, planar_rates
 from .contact import ContactAngles, contact_angles, contact_angles_for_velocity
+from .controller import Controller, ControllerOutput, ControllerSample, DriveStep
 from .geometry import WHEEL_NAMES, RoverGeometry, Wheel
+from .params import ControllerParams
 from .rates import WheelRates, wheel_rates, wheel_rates_for_velocity
 from .state import DriveCommand, RoverState
 
@@ -21,7 +23,12 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ContactAngles",
+    "Controller",
+    "ControllerOutput",
+    "ControllerParams",
+    "ControllerSample",
     "DriveCommand",
+    "DriveStep",
     "PlanarRates",
     "RoverGeometry",
     "RoverState",

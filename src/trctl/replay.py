@@ -42,7 +42,15 @@ from .controller import Controller, ControllerSample, DriveStep
 from .geometry import RoverGeometry
 from .params import ControllerParams
 
-__all__ = ["SENSOR_COLUMNS", "OPTIONAL_COLUMNS", "ReplayResult", "replay", "replay_command"]
+__all__ = [
+    "OPTIONAL_COLUMNS",
+    "ReplayResult",
+    "SENSOR_COLUMNS",
+    "replay",
+    "replay_command",
+    "summary",
+    "synthetic_sensor_log",
+]
 
 _SUFFIXES = ("lf", "rf", "lm", "rm", "lr", "rr")  # trctl's wheel order (conventions §2)
 #: Required sensor-log columns.
@@ -237,3 +245,40 @@ def replay_command(input_path: str, out_path: str, preset: str, geometry_file: s
         f"input faults {s['input_fault_samples']}, timeout {'yes' if s['timeout_fault'] else 'no'}, "
         f"wheelie detections {s['wheelie_events']}"
     )
+
+
+def synthetic_sensor_log(geom: RoverGeometry, n: int = 800, seed: int = 0) -> dict[str, np.ndarray]:
+    """A sensor log for examples, tests and benchmarks (not a physical simulation; for that see
+    ``trctl.sim``): 8 Hz, a 2 m arc, a turn in place and a straight 1 m step, with smooth suspension
+    motion (the controller computes the rates from the angles) and sensor noise."""
+    from .ackermann import planar_rates
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 0.125
+    k = np.arange(n)
+    third = n // 3
+    sid = np.where(k < third, 0, np.where(k < 2 * third, 1, 2))
+    length = np.select([sid == 0, sid == 1], [2.0, 0.0], 1.0)
+    dh = np.select([sid == 0, sid == 1], [0.4, -0.3], 0.0)
+    cols: dict[str, np.ndarray] = {"time": t}
+    cmds = [DriveStep(2.0, 0.4).command(), DriveStep(0.0, -0.3).command(), DriveStep(1.0, 0.0).command()]
+    ps = [planar_rates(geom, c) for c in cmds]
+    wz = np.array([p.omega_z for p in ps])[sid]
+    cols["omega_x"] = 0.01 * np.sin(0.3 * t) + rng.normal(0, 1e-3, n)
+    cols["omega_y"] = 0.01 * np.cos(0.2 * t) + rng.normal(0, 1e-3, n)
+    cols["omega_z"] = wz + rng.normal(0, 1e-3, n)
+    cols["roll"] = 0.05 * np.sin(0.05 * t)
+    cols["pitch"] = 0.08 * np.sin(0.04 * t)
+    cols["yaw"] = np.cumsum(cols["omega_z"]) * 0.125
+    cols["differential"] = 0.05 * np.sin(0.25 * t) + rng.normal(0, 2e-4, n)
+    cols["bogie_l"] = 0.08 * np.sin(0.4 * t + 1.0) + rng.normal(0, 2e-4, n)
+    cols["bogie_r"] = 0.06 * np.sin(0.35 * t + 2.0) + rng.normal(0, 2e-4, n)
+    psi = np.array([p.psi for p in ps])[sid]
+    for j, s in enumerate(_SUFFIXES):
+        cols[f"steer_{s}"] = psi[:, j] + rng.normal(0, 1e-3, n)
+    for s in _SUFFIXES:
+        cols[f"current_{s}"] = 0.35 + rng.normal(0, 0.03, n)
+    cols["step_id"] = sid.astype(np.int64)
+    cols["step_length"] = length
+    cols["step_delta_heading"] = dh
+    return cols

@@ -129,7 +129,8 @@ class WheelieStats:
 
     An event is a maximal run of samples with any wheelie flag set; its duration runs from its first
     flagged sample to the first sample after it (or the last sample of the run). ``mean_distance`` is
-    the mean odometry between consecutive onsets (NaN with fewer than two events)."""
+    the distance driven (odometry span of the run) per detection, as ``trctl info`` reports it (NaN
+    without detections)."""
 
     n_events: int
     durations: np.ndarray
@@ -155,12 +156,12 @@ def wheelie_events(time: np.ndarray, odometry: np.ndarray, flags: np.ndarray) ->
     off = np.flatnonzero(edges == -1)  # index of the first sample after the event (may be N)
     end_t = t[np.minimum(off, t.size - 1)] if t.size else t
     dur = end_t - t[on] if on.size else np.zeros(0)
-    gaps = np.diff(od[on])
+    span = float(od[-1] - od[0]) if od.size else math.nan
     return WheelieStats(
         n_events=int(on.size),
         durations=dur,
         onset_time=t[on],
         onset_odometry=od[on],
         mean_duration=float(dur.mean()) if dur.size else math.nan,
-        mean_distance=float(gaps.mean()) if gaps.size else math.nan,
+        mean_distance=span / on.size if on.size else math.nan,
     )
