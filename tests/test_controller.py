@@ -384,3 +384,37 @@ def test_controller_never_raises_commands_finite_within_cap_and_faults_flagged(
         assert np.isfinite([cols[f"{pre}_{s}"] for s in ("lf", "lm", "lr", "rf", "rm", "rr")]).all()
     if bad >= 0.02:
         assert flagged.any()
+
+
+# ---------------------------------------------------------------------------------------------- params
+def test_params_toml_round_trip_and_partial_files(tmp_path):
+    p = ControllerParams(algorithm="planar", telem_mode="rover", icr_middle_threshold=0.7)
+    f = tmp_path / "p.toml"
+    p.save(f)
+    assert ControllerParams.load(f) == p
+    f.write_text("[wheelie]\ngain_rate = 1.5\n")
+    q = ControllerParams.load(f)
+    assert q.wheelie.gain_rate == 1.5 and q.wheelie.gain_angle == 2.0 and q.icr_middle_threshold == 0.5
+    assert q.algorithm == Algorithm.ADAPTIVE and q.timeout == TimeoutParams()
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("[controller]\nicr_middle_threshold = -0.1\n", "icr_middle_threshold"),
+        ("[controller]\nalgorithm = 'fast'\n", "algorithm"),
+        ("[controller]\ntrctl_enabled = 1\n", "trctl_enabled"),
+        ("[controller]\nmin_arc_lenght = 0.1\n", "unknown key"),
+        ("[wheelie]\nrelease_angle = 0.2\nangle_threshold = 0.1\n", "release_angle"),
+        ("[timeout]\nexpected_speed_ratio = 0.0\n", "expected_speed_ratio"),
+        ("[timeout]\nmargin = nan\n", "margin"),
+        ("[drive]\nx = 1\n", "unknown table"),
+        ("[controller\n", "not valid TOML"),
+    ],
+)
+def test_bad_parameter_files_name_the_file_and_key(tmp_path, text, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=match) as e:
+        ControllerParams.load(f)
+    assert str(f) in str(e.value)

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from operator import itemgetter
 
 import numpy as np
 
@@ -67,7 +68,7 @@ _NAN = math.nan
 _REV = [int(i) for i in REVERSED_WHEELS]
 #: Telemetry wheel suffixes in Table 1 order and their wheel index (conventions §2).
 _SUFFIX = (("lf", 0), ("lm", 2), ("lr", 4), ("rf", 1), ("rm", 3), ("rr", 5))
-_TLM_IDX = tuple(i for _, i in _SUFFIX)
+_TLM_GET = itemgetter(*(i for _, i in _SUFFIX))  # trctl wheel order -> Table 1 suffix order
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -941,26 +942,21 @@ class Controller:
             world, rover = (_NAN, _NAN, _NAN), omega
         cm = 100.0 * self.geom.R_w
         st = self._step
-        X = _TLM_IDX
+        X = _TLM_GET
         v = [
             t, st.step_id if st is not None else -1, active, int(algorithm), int(P.control_mode),
             int(P.telem_mode), min(1.0, max(0.0, sr)),  # Table 1: clipped to [0, 1]
-            rates[0], rates[1], rates[2], *wheelie, *world, *rover,
+            rates[0], rates[1], rates[2], *wheelie, *world, *rover, *X(eta), *X(td),
         ]  # fmt: skip
-        v += [eta[i] for i in X]
-        v += [td[i] for i in X]
-        v += [td[i] * cm for i in X]
-        v += [ack[i] * cm for i in X]
-        v += [cfail[i] for i in X]
-        v += [rfail[i] for i in X]
+        v += [x * cm for x in X(td)]
+        v += [x * cm for x in X(ack)]
+        v += X(cfail)
+        v += X(rfail)
         v += [
             st.radius if st is not None else _NAN, st.direction if st is not None else 0, xdot, zdot, wz,
             self.odometry, limiting, self._fault_timeout, input_fault, roll, pitch, yaw, beta, rho[0], rho[1],
+            *X(steer), *X(self._steer_cmd), *X(current), *X(pos),
         ]  # fmt: skip
-        v += [steer[i] for i in X]
-        v += [self._steer_cmd[i] for i in X]
-        v += [current[i] for i in X]
-        v += [pos[i] for i in X]
         return dict(zip(TELEMETRY_FIELDS, v, strict=True))
 
     def _stopped(self, s: object, fault: str) -> ControllerOutput:
