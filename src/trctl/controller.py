@@ -711,7 +711,7 @@ class Controller:
         it (steering beyond limits, ICR on a wheel). ``step`` with a new ``sample.step`` calls the same
         check and flags instead of raising."""
         if not isinstance(step, DriveStep):
-            raise ValueError(f"drive step: expected a DriveStep, got {type(step).__name__}")
+            raise ValueError(f"drive step: not a valid DriveStep ({step})")
         cmd = step.command()
         check_steering(self.geom, cmd)
         p = planar_rates(self.geom, cmd)  # raises for an ICR on a wheel centre
@@ -833,6 +833,9 @@ class Controller:
             and _peak(steer) < _PSI_MAX
         ):
             faults.append("bad state input")
+            state_ok = False
+        else:
+            state_ok = True
         if not sum(v * 0.0 for v in current) + (roll + pitch + yaw) * 0.0 == 0.0:
             faults.append("non-finite current or attitude")
 
@@ -888,8 +891,10 @@ class Controller:
             algorithm = Algorithm.ADAPTIVE if (adaptive_step and not k.fallback) else Algorithm.PLANAR
             td = k.theta_dot
             f = 1.0
-            if enabled:
+            if enabled and state_ok:  # never act on a bogie angle that is not to be trusted
                 td, wheelie, f = self._suppress(rho, (r1d_k, r2d_k), current, td)
+            elif enabled:
+                self._wheelie.reset()
             xdot, zdot, wz = k.xdot * f, k.zdot * f, k.omega_z * f  # f < 1: the cap slowed all six
             td = [max(-self.cap, min(self.cap, v)) for v in td]
             eta, cfail, rfail, limiting = k.eta, k.contact_fail, k.rate_fail, k.limiting
