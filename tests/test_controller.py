@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
+from trctl import DriveCommand, RoverGeometry, RoverState, _kernel, contact_angles, planar_rates, wheel_rates
 from trctl.controller import (
     TELEMETRY_FIELDS,
     Controller,
@@ -42,7 +42,13 @@ def random_states(g: RoverGeometry, cmd: DriveCommand, n: int, seed: int, bad: f
     return d
 
 
-@pytest.mark.parametrize("kernel", ["numba", "python"])
+@pytest.mark.parametrize(
+    "kernel",
+    [
+        pytest.param("numba", marks=pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba missing")),
+        "python",
+    ],
+)
 @pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("radius", [math.inf, 4.0, -2.5, 0.0])
 @pytest.mark.parametrize("direction", [1, -1])
