@@ -19,8 +19,8 @@ across), bump (speed bump), step (rounded step), complex (the Fig. 9 tile course
 rock field) and profile (a 2D profile ``h(x)``). Features are placed relative to the rover's start pose
 on a wheel's track (``geom.user_wheel_positions``: O at the world origin, heading +x).
 
-Smoothness matters to the simulators: bump, step, ramp and the lateral edges of strips are built from
-the quintic smootherstep, so ``h`` is C2 (the ramp C3); a wheel of radius R_w has a unique contact
+Smoothness matters to the simulators (their finite differences): bump, step, ramp and the lateral
+edges of strips are C3 (septic smootherstep; the ramp C4); a wheel of radius R_w has a unique contact
 point wherever the surface's concave radius of curvature exceeds R_w (true of the defaults for every
 preset). The hemisphere and spherical caps meet the ground at a kink (their edge), where a wheel's
 contact point jumps from the ground to the rock.
@@ -55,21 +55,23 @@ Array = np.ndarray
 
 
 # --------------------------------------------------------------------------------------------- helpers
-def _s5(t: Array) -> tuple[Array, Array, Array]:
-    """Quintic smootherstep on [0, 1] (clamped outside) and its first two derivatives."""
+def _s7(t: Array) -> tuple[Array, Array, Array]:
+    """Septic smootherstep on [0, 1] (clamped outside; C3: its first three derivatives vanish at both
+    ends) and its first two derivatives."""
     t = np.clip(t, 0.0, 1.0)
     t2 = t * t
+    t4 = t2 * t2
     return (
-        t2 * t * (10.0 - 15.0 * t + 6.0 * t2),
-        30.0 * t2 * (1.0 - t) ** 2,
-        60.0 * t * (1.0 - t) * (1.0 - 2.0 * t),
+        t4 * (35.0 - 84.0 * t + 70.0 * t2 - 20.0 * t2 * t),
+        140.0 * t2 * t * (1.0 - t) ** 3,
+        420.0 * t2 * (1.0 - t) ** 2 * (1.0 - 2.0 * t),
     )
 
 
-def _s5_integral(t: Array) -> Array:
+def _s7_integral(t: Array) -> Array:
     """Integral of the clamped smootherstep from -inf to t (0 before 0, t - 1/2 after 1)."""
     tc = np.clip(t, 0.0, 1.0)
-    poly = tc**4 * (2.5 - 3.0 * tc + tc * tc)
+    poly = tc**5 * (7.0 - 14.0 * tc + 10.0 * tc * tc - 2.5 * tc**3)
     return np.where(t > 1.0, t - 0.5, poly)
 
 
@@ -379,11 +381,11 @@ class Strip(Terrain):
     window ``w`` (1 everywhere when ``width`` is None, else 1 over ``|y - y_center| <= (width -
     edge) / 2`` falling smoothly to 0 over ``edge``).
 
-    - ``bump`` (speed bump): ``p = rise (1 - t^2)^3``, ``t = (x - start) / (length/2) - 1``, i.e. a
-      C2 hump of base ``length`` starting at ``start``.
-    - ``step`` (rounded step): ``p = rise S((x - start) / length)``, S the quintic smootherstep.
+    - ``bump`` (speed bump): ``p = rise (1 - t^2)^4``, ``t = (x - start) / (length/2) - 1``, i.e. a
+      C3 hump of base ``length`` starting at ``start``.
+    - ``step`` (rounded step): ``p = rise S((x - start) / length)``, S the septic (C3) smootherstep.
     - ``ramp``: slope rising at ``angle`` to ``rise``, a ``top`` plateau, then (``descend``) back
-      down; the slope itself is blended in and out over ``blend`` (so h is C3 and the 9 deg is reached
+      down; the slope itself is blended in and out over ``blend`` (so h is C4 and the 9 deg is reached
       when the rise is longer than ``blend``).
     """
 
@@ -437,10 +439,10 @@ class Strip(Terrain):
             t = (x - self.start) / half - 1.0
             u = np.maximum(1.0 - t * t, 0.0)
             H = self.rise
-            return H * u**3, -6.0 * H * t * u**2 / half, H * (24.0 * t * t * u - 6.0 * u**2) / half**2
+            return H * u**4, -8.0 * H * t * u**3 / half, H * (48.0 * t * t * u**2 - 8.0 * u**3) / half**2
         if self.shape == "step":
             L = self.length
-            s, ds, dds = _s5((x - self.start) / L)
+            s, ds, dds = _s7((x - self.start) / L)
             return self.rise * s, self.rise * ds / L, self.rise * dds / L**2
         # ramp: slope = tan(angle) [S((x-a)/b) - S((x-a-L)/b)] - (descend) same shifted
         tg = math.tan(self.angle)
@@ -455,8 +457,8 @@ class Strip(Terrain):
         for a0, sign in pulses:
             for a, sgn in ((a0, 1.0), (a0 + run, -1.0)):
                 t = (x - a) / b
-                s, ds, _ = _s5(t)
-                h += sign * sgn * tg * b * _s5_integral(t)
+                s, ds, _ = _s7(t)
+                h += sign * sgn * tg * b * _s7_integral(t)
                 g += sign * sgn * tg * s
                 k += sign * sgn * tg * ds / b
         return h, g, k
@@ -468,7 +470,7 @@ class Strip(Terrain):
         e = self.edge
         d = y - self.y_center
         sg = np.where(d >= 0, 1.0, -1.0)
-        s, ds, dds = _s5((self.width / 2 - np.abs(d)) / e + 0.5)
+        s, ds, dds = _s7((self.width / 2 - np.abs(d)) / e + 0.5)
         return s, -sg * ds / e, dds / e**2
 
     def height(self, x: Array, y: Array) -> Array:

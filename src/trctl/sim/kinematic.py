@@ -78,7 +78,7 @@ def path_poses(
     if cmd.is_turn_in_place:
         far = float(np.hypot(geom.wheel_positions[:, 0], geom.wheel_positions[:, 1]).max())
         yaw = cmd.direction * s / far
-        t = np.abs(yaw) / abs(p.omega_z)
+        t = s / (far * abs(p.omega_z))
         z = np.zeros_like(s)
         return z, z.copy(), yaw, s, t
     v = abs(p.xdot)  # |xdot| is the same in both frames
@@ -114,7 +114,10 @@ class KinematicRun:
     - ``state``: the sensor signals as the core's ``RoverState``;
     - ``v_body`` (N, 3): true velocity of O in body axes;
     - ``wheel_centers`` (N, 6, 3), ``contact_points`` (N, 6, 3): world; ``wheel_velocity`` (N, 6, 3):
-      each centre's velocity in its wheel frame (x rolling, y sideways skid, z);
+      each centre's velocity in its wheel frame (x rolling, y sideways, z);
+    - ``skid`` (N, 6): sideways velocity (m/s, along the axle) of the contact point fixed to the wheel
+      mount; ``cross_tilt`` (N, 6): sine of the surface's tilt across the wheel (unit surface normal
+      along the axle). The two contact definitions differ only where both are non-zero;
     - ``eta_geometric``, ``eta_paper`` (N, 6): contact angles (rad) of definitions (a) and (b);
     - ``theta_dot_geometric``, ``theta_dot_paper`` (N, 6): ideal no-slip drive-motor rates, rad/s;
     - ``lifted`` (N, 6): wheel off the ground (a joint at its limit); its angles and rates are NaN;
@@ -140,6 +143,8 @@ class KinematicRun:
     wheel_centers: np.ndarray
     contact_points: np.ndarray
     wheel_velocity: np.ndarray
+    skid: np.ndarray
+    cross_tilt: np.ndarray
     eta_geometric: np.ndarray
     eta_paper: np.ndarray
     theta_dot_geometric: np.ndarray
@@ -208,7 +213,8 @@ class KinematicRun:
             "eta_paper": self.eta_paper,
             "theta_dot_geometric": self.theta_dot_geometric,
             "theta_dot_paper": self.theta_dot_paper,
-            "skid": self.wheel_velocity[..., 1],
+            "skid": self.skid,
+            "cross_tilt": self.cross_tilt,
             "lifted": self.lifted,
         }
         for name, a in per.items():
@@ -336,6 +342,13 @@ def _signals(
     Om = _vee(np.einsum("nwij,nwkj->nwik", fd_derivative(RL, dt), RL[sl]))  # dR_L R_L^T = [Omega]x, world
     zeta_y = np.einsum("nwi,nwi->nw", Om, Wc[..., :, 1])  # along the axle (wheel y)
     Rw = geom.R_w
+    ey_w = Wc[..., :, 1]
+    u_w = np.einsum("nij,nwj->nwi", R[sl], u[sl])  # rim direction A -> C, world
+    skid = v_w[..., 1] + Rw * np.einsum("nwi,nwi->nw", np.cross(Om, u_w), ey_w)
+    Cs = C[sl]
+    hx, hy = terrain.gradient(Cs[..., 0], Cs[..., 1])
+    nrm = np.stack([hx, hy, np.ones_like(hx)], -1) / np.sqrt(1 + hx * hx + hy * hy)[..., None]
+    cross_tilt = np.einsum("nwi,nwi->nw", nrm, ey_w)
     lifted = res.lifted[sl]
     phi = res.phi[sl]
     vx, vz = v_w[..., 0], v_w[..., 2]
@@ -392,6 +405,8 @@ def _signals(
         wheel_centers=perm(Aw[sl]),
         contact_points=perm(C[sl]),
         wheel_velocity=perm(v_w) * flip,
+        skid=perm(np.where(lifted, np.nan, skid)) * flip[1],
+        cross_tilt=perm(np.where(lifted, np.nan, cross_tilt)) * flip[1],
         eta_geometric=_frame.wheels_out(geom, eta_g, odd=True),
         eta_paper=_frame.wheels_out(geom, eta_p, odd=True),
         theta_dot_geometric=_frame.wheels_out(geom, td_g, odd=True),

@@ -82,8 +82,8 @@ def _ey_cross(v: np.ndarray) -> np.ndarray:
 
 def _mv(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R (N, 3, 3) applied to v (N, ..., 3)."""
-    Rb = R.reshape(R.shape[0], *([1] * (v.ndim - 2)), 3, 3)
-    return np.einsum("...ij,...j->...i", Rb, v)
+    n = v.shape[0]
+    return np.matmul(v.reshape(n, -1, 3), R.transpose(0, 2, 1)).reshape(v.shape)
 
 
 @dataclass(frozen=True)
@@ -281,38 +281,45 @@ def _newton(
     phi = pb.refine_phi(fr, phi, steps=3)
     conv = np.zeros(n, dtype=bool)
     iters = np.zeros(n, dtype=int)
+    act = rows  # only the poses still iterating are computed
     for _round in range(4):  # a final global rim check may switch a contact branch and go again
         for _ in range(max_iter):
-            pb.set_attitude(q)
-            r, J = pb.residual_jacobian(fr, phi)
+            if act.size == 0:
+                break
+            pa = pb.sub(act)
+            qa = q[act]
+            pa.set_attitude(qa)
+            ra, Ja = pa.residual_jacobian(pa.frame(qa), phi[act])
+            ia = np.arange(act.size)
             for w, j, v in clamps:
-                r[rows, w] = q[rows, j] - v
-                J[rows, w, :] = 0.0
-                J[rows, w, j] = 1.0
-            dq = _solve(J, r)
+                ra[ia, w[act]] = qa[ia, j[act]] - v[act]
+                Ja[ia, w[act], :] = 0.0
+                Ja[ia, w[act], j[act]] = 1.0
+            dq = _solve(Ja, ra)
             dq = np.where(np.isfinite(dq), dq, 0.0)
             scale = np.max(np.abs(dq) / _MAX_STEP, axis=1)
             dq /= np.maximum(scale, 1.0)[:, None]
-            done = (np.abs(r).max(axis=1) < _TOL_R) & (np.abs(dq).max(axis=1) < _TOL_Q)
-            iters += ~done
-            q += np.where(done[:, None], 0.0, dq)
-            fr = pb.frame(q)
-            phi = pb.refine_phi(fr, phi, steps=2)
-            if done.all():
-                break
-        conv = done
+            done = (np.abs(ra).max(axis=1) < _TOL_R) & (np.abs(dq).max(axis=1) < _TOL_Q)
+            conv[act[done]] = True
+            act = act[~done]
+            iters[act] += 1
+            q[act] = qa[~done] + dq[~done]
+            if act.size:
+                pa = pb.sub(act)
+                phi[act] = pa.refine_phi(pa.frame(q[act]), phi[act], steps=2)
         # global check: a lower rim point elsewhere means the contact jumped to another branch
-        gphi, gc = pb.global_phi(fr)
+        fr = pb.frame(q)
+        gphi, _ = pb.global_phi(fr)
         gphi = pb.refine_phi(fr, gphi, steps=3)
-        c_now = pb.clearance(fr, phi)
-        c_glob = pb.clearance(fr, gphi)
-        switch = c_glob < c_now - 1e-12
+        switch = pb.clearance(fr, gphi) < pb.clearance(fr, phi) - 1e-12
         for w, _, _ in clamps:
             switch[rows, w] = False
-        if not switch.any():
+        sw = switch.any(axis=1)
+        if not sw.any():
             break
         phi = np.where(switch, gphi, phi)
-        conv &= ~switch.any(axis=1)
+        conv &= ~sw
+        act = np.flatnonzero(sw)
     return q, phi, conv, iters
 
 
