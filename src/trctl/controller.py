@@ -28,11 +28,13 @@ backward difference of the angle, low-passed with a first-order filter ``est += 
 ``a = dt / (tau + dt)`` (``rate_filter_tau``; 0 gives the raw difference). Measured rates are used
 as given when finite.
 
-Speed: ``trctl.contact_angles`` + ``trctl.wheel_rates`` cost about 750 us at N = 1 (array set-up and
-padding for large N dominate), over the 100 us budget of one 8 Hz cycle in Python; the controller
-therefore runs the same equations per sample in plain floats (``_FastKernel``), which
-``tests/test_controller.py`` checks against the core to 1e-9 on many random states.
-``Controller(kernel="core")`` uses the core itself.
+Speed: the public ``trctl.contact_angles`` + ``trctl.wheel_rates`` at N = 1 cost about 110 us
+(numba core; about 750 us with the numpy path), mostly per-call set-up, over the 100 us budget of one
+8 Hz cycle in Python with the rest of the controller. ``kernel="auto"`` therefore calls the core's
+compiled kernels (``trctl._kernel``) directly on preallocated one-sample arrays (``_NumbaKernel``), or,
+without numba, the same equations in plain floats (``_FastKernel``); ``kernel="core"`` goes through the
+public functions. ``tests/test_controller.py`` proves all three equal to 1e-9 on random and bad states;
+``benchmarks/bench_controller.py`` measures them.
 """
 
 from __future__ import annotations
