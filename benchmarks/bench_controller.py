@@ -38,8 +38,10 @@ def samples(g: RoverGeometry, scenario: str, n: int) -> list[ControllerSample]:
         if scenario == "flat straight":
             kw = dict(omega=(0.0, 0.0, 0.0), beta=0.0, rho=(0.0, 0.0))
         elif scenario == "arc, suspension moving":
-            kw = dict(omega=(0.002 * math.sin(0.3 * t[k]), 0.003 * math.cos(0.2 * t[k]), p.omega_z),
-                      beta=0.05 * math.sin(0.25 * t[k]), rho=(0.08 * math.sin(0.4 * t[k]), 0.06 * math.cos(0.3 * t[k])))  # fmt: skip
+            tk = t[k]
+            om = (0.002 * math.sin(0.3 * tk), 0.003 * math.cos(0.2 * tk), p.omega_z)
+            rho = (0.08 * math.sin(0.4 * tk), 0.06 * math.cos(0.3 * tk))
+            kw = dict(omega=om, beta=0.05 * math.sin(0.25 * tk), rho=rho)
         else:
             kw = dict(omega=(0.05, 0.08, p.omega_z), beta=0.2 + 0.01 * rng.normal(), rho=(0.3, -0.3),
                       beta_dot=0.08, rho_dot=(0.1, -0.1))  # fmt: skip
