@@ -61,6 +61,7 @@ __all__ = [
     "ControllerSample",
     "DriveStep",
     "TELEMETRY_FIELDS",
+    "planar_reason",
     "step_timeout",
 ]
 
