@@ -19,6 +19,7 @@ _COMMANDS: dict[str, str] = {
     "simulate": "trctl.analysis.compare:simulate",
     "compare": "trctl.analysis.compare:compare",
     "replay": "trctl.replay:replay_command",
+    "kinematic": "trctl.sim.kinematic:cli",
 }
 
 
