@@ -199,3 +199,61 @@ def test_physics_run_telemetry_round_trips_through_logs_and_is_summarised(tmp_pa
     drv = back["driving"]
     load = np.stack([back[f"normal_{w}"] for w in ("lf", "lm", "lr", "rf", "rm", "rr")], axis=1)[drv]
     assert load.sum(axis=1).mean() == pytest.approx(318.0 * 9.81, rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def fig13():
+    from trctl.analysis.wheelie_plot import wheelie_case
+
+    return wheelie_case()
+
+
+def test_fig13_wheelie_grows_to_the_bogie_limit_with_trctl_and_no_suppression(fig13):
+    off, on, supp = (fig13[k] for k in ("TRCTL off", "TRCTL on, suppression off", "TRCTL on, suppression on"))
+    rho = {k: r.samples["rho"][:, 0] for k, r in fig13.items()}
+    s = on.samples
+    lifted = s["driving"] & (s["normal"][:, 2] < 1.0)
+    assert rho["TRCTL on, suppression off"].max() > G.rho_limit - math.radians(1.0)  # runs to the stop
+    assert lifted.sum() / 16.0 > 10.0  # LM in the air for over 10 s
+    assert not s["wheelie"].any()  # suppression disabled: never flagged
+    # why it grows: TRCTL slows LF at the rock face while LR keeps pushing near the cap
+    growing = lifted & (s["rho_dot"][:, 0] > math.radians(1.0))
+    assert growing.sum() > 16
+    assert s["rate_cmd"][growing, 4].mean() > 2.0 * s["rate_cmd"][growing, 0].mean()
+    # planar driving pushes LF over the rock: LM floats but the bogie does not run away
+    assert rho["TRCTL off"].max() < 0.5 * rho["TRCTL on, suppression off"].max()
+
+
+def test_fig13_wheelie_is_detected_and_released_by_suppression(fig13):
+    s = fig13["TRCTL on, suppression on"].samples
+    nosupp = fig13["TRCTL on, suppression off"].samples
+    flag = s["wheelie"][:, 0]
+    assert flag.any() and not s["wheelie"][:, 1:].any()  # LM only
+    k0 = int(np.flatnonzero(flag)[0])
+    assert s["normal"][k0, 2] < 1.0  # flagged while LM is really off the ground
+    assert s["rho"][:, 0].max() < 0.3 * nosupp["rho"][:, 0].max()
+    # released: the bogie comes back below the release angle within 8 s of the detection and the flag clears
+    after = np.flatnonzero((s["t"] > s["t"][k0]) & (s["rho"][:, 0] < math.radians(3.0)))
+    assert after.size and s["t"][after[0]] - s["t"][k0] < 8.0
+    assert not flag[s["t"] > s["t"][after[0]] + 0.25].any()  # flags are held for one 8 Hz cycle
+    # the correction slowed LR, the other wheel of the bogie
+    assert np.all(s["rate_cmd"][flag, 4] < G.theta_dot_max)
+    lifted = lambda q: (q["driving"] & (q["normal"][:, 2] < 1.0)).sum()  # noqa: E731
+    assert lifted(s) < 0.3 * lifted(nosupp)
+
+
+def test_fig13_plot_and_simulate_verb_show_the_wheelie(fig13, tmp_path):
+    from click.testing import CliRunner
+
+    from trctl.analysis.wheelie_plot import plot_wheelie_case
+    from trctl.cli import main
+
+    png = plot_wheelie_case(fig13, tmp_path / "fig13.png")
+    assert png.stat().st_size > 10_000
+    out = tmp_path / "w.parquet"
+    res = CliRunner().invoke(main, ["simulate", "--scenario", "wheelie", "--no-wheelie", "--out", str(out),
+                                    "--plot", str(tmp_path / "w.png")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "wheelie detections 0" in res.output and out.exists() and (tmp_path / "w.png").exists()
+    peak = float(res.output.split("max bogie angle L ")[1].split(" deg")[0])
+    assert peak > math.degrees(G.rho_limit) - 1.0

@@ -73,7 +73,7 @@ def wheelie_case(*, plant: str = "scarecrow", length_scale: float = 1.0, geom=No
 def plot_wheelie_case(runs: Mapping[str, object], path: Path) -> Path:
     """Fig. 13-style comparison PNG of ``wheelie_case`` runs."""
     peak = {k: math.degrees(float(r.samples["rho"][:, 0].max())) for k, r in runs.items()}  # type: ignore[attr-defined]
-    t = "Fig. 13 case: LF against a rock, LM cresting one, LR on flat; peak rho " + ", ".join(
+    t = "Fig. 13 case (LF at a rock, LM cresting one); peak rho " + ", ".join(
         f"{v:.1f}" for v in peak.values()
     )
     return plot_time_history(runs, path, title=t + " deg")

@@ -123,7 +123,7 @@ class PlantConfig:
     timestep: float = 0.004
     drive_torque_limit: float = 250.0  # N m at the wheel
     drive_rate_error: float = 0.1  # rate error at the torque limit, fraction of theta_dot_max
-    wheel_armature: float = 10.0  # kg m^2, reflected motor inertia
+    wheel_armature: float = 40.0  # kg m^2, reflected motor inertia (see drive_kv)
     steer_kp: float = 20000.0  # N m / rad
     steer_torque_limit: float = 800.0
     suspension_damping: float = 5.0  # N m s / rad
@@ -180,14 +180,21 @@ class PlantConfig:
             return cls()
         if key == "curiosity":
             return cls(name="curiosity", mass=899.0, gravity=3.71, wheel_mass=15.0, steer_mass=8.0,
-                       rocker_mass=25.0, bogie_mass=20.0, wheel_armature=20.0)  # fmt: skip
+                       rocker_mass=25.0, bogie_mass=20.0)  # fmt: skip
         raise ValueError(f"PlantConfig.preset: unknown {name!r}; choose 'scarecrow' or 'curiosity'")
 
     def with_(self, **changes: Any) -> PlantConfig:
         return replace(self, **changes).validate()
 
     def drive_kv(self, theta_dot_max: float) -> float:
-        """Velocity-servo gain, N m s / rad: the torque limit costs ``drive_rate_error`` of the cap."""
+        """Velocity-servo gain, N m s / rad: the torque limit costs ``drive_rate_error`` of the cap.
+
+        The servo is integrated implicitly only while it is below its torque limit; at the limit its
+        force no longer depends on the rate and the step is explicit, so a lifted wheel (no ground to
+        damp it) falls into a +/- limit torque cycle unless ``kv * timestep / I < 2``, with ``I`` the
+        wheel's inertia about its axle plus ``wheel_armature``. ``build_mjcf`` refuses such a plant. The
+        default armature, 40 kg m^2 (a ~1.8e-5 kg m^2 rotor through the 1500:1 gear ratio of the current
+        model), satisfies it at a 4 ms step with Curiosity's 0.16 rad/s cap."""
         return self.drive_torque_limit / (self.drive_rate_error * theta_dot_max)
 
     def current(self, torque: np.ndarray) -> np.ndarray:
@@ -369,10 +376,16 @@ def build_mjcf(
     sx, sy, sz = cfg.chassis_size
     zc = cfg.chassis_bottom + 0.5 * sz
     Iw_axle = cfg.wheel_mass * Rw * Rw * 0.7  # thin-rimmed wheel
+    kv = cfg.drive_kv(g.theta_dot_max)
+    if kv * cfg.timestep / (Iw_axle + cfg.wheel_armature) >= 2.0:
+        raise ValueError(
+            f"PlantConfig: drive servo kv {kv:.4g} N m s/rad with a {cfg.timestep} s step and "
+            f"{Iw_axle + cfg.wheel_armature:.4g} kg m^2 of wheel inertia would limit-cycle at the torque "
+            "limit (kv dt / I >= 2): raise wheel_armature or drive_rate_error, or shorten the timestep"
+        )
     Iw_rad = cfg.wheel_mass * (3 * Rw * Rw + cfg.wheel_width**2) / 12
     wheel_inertia = _fmt([Iw_rad, Iw_axle, Iw_rad])
     y_piv = max(g.Y_om - 2.0 * hw, 0.5 * g.Y_om)  # rocker pivots outboard, inside the wheels (cosmetic)
-    kv = cfg.drive_kv(g.theta_dot_max)
     lim = math.degrees
     rng_b = f'range="{-lim(g.beta_limit):.6g} {lim(g.beta_limit):.6g}"'
     rng_r = f'range="{-lim(g.rho_limit):.6g} {lim(g.rho_limit):.6g}"'

@@ -179,8 +179,8 @@ SCENARIOS: dict[str, Scenario] = {
             "wheelie",
             10,
             "LF against an embedded rock while LM crests a rock and LR is on flat ground (Fig. 13)",
-            ("flat", {}),
-            _arc(2.0),
+            ("flat", {}),  # built by wheelie_terrain
+            _arc(1.6),
             config={"wheelie": True},
         ),
     ]  # fmt: skip
@@ -198,16 +198,30 @@ def get(name: str) -> Scenario:
     return SCENARIOS[key]
 
 
-def wheelie_terrain(geom: RoverGeometry, lf_rock: float = 0.22, lm_rock: float = 0.12):
-    """The Fig. 13 configuration on the left side: a tall embedded rock just ahead of LF (it pushes
-    against it), a rock under LM that it has just climbed, LR on flat ground (``trctl.terrain``)."""
+def wheelie_terrain(
+    geom: RoverGeometry,
+    approach: float = 0.5,
+    lf_rock: float = 0.25,
+    lm_rock: float = 0.12,
+    radius: float = 0.30,
+    lm_offset: float = -0.05,
+):
+    """The Fig. 13 configuration on the left side (paper Sec. 6), high-friction ground (``trctl.terrain``):
+    after ``approach`` metres of driving LF meets the face of a tall embedded rock (a spherical cap
+    ``lf_rock`` high, ``radius`` base radius, its base just ahead of the tyre) and pushes against it,
+    while LM has just climbed a ``lm_rock`` cap (its top ``lm_offset`` m from LM at that moment, < 0:
+    already behind it) and LR is on flat ground."""
     from .. import terrain as T
 
     p = geom.user_wheel_positions
     R = geom.R_w
     items = (
-        T.Feature(kind="cap", center=(p[0, 0] + R + 0.10, p[0, 1]), radius=0.30, height=lf_rock),
-        T.Feature(kind="cap", center=(p[2, 0] - 0.05, p[2, 1]), radius=0.30, height=lm_rock),
+        T.Feature(
+            kind="cap", center=(p[0, 0] + approach + R + 0.5 * radius, p[0, 1]), radius=radius, height=lf_rock
+        ),  # fmt: skip
+        T.Feature(
+            kind="cap", center=(p[2, 0] + approach + lm_offset, p[2, 1]), radius=radius, height=lm_rock
+        ),
     )
     return T.Composite(
         base=T.Flat(), items=items, friction=1.0, bounds=(-3.0, 5.0, -3.0, 3.0), name="wheelie"
