@@ -110,3 +110,23 @@ def test_inconsistent_sample_counts_raise():
         DriveCommand(math.inf, 0)
     with pytest.raises(ValueError, match="radius"):
         DriveCommand(math.nan, 1)
+
+
+def test_rates_beyond_rate_limit_are_rejected_not_turned_into_commands():
+    """A finite but absurd rate (a glitching gyro: 1e308 rad/s) must not drive the wheels."""
+    g = RoverGeometry.preset("curiosity")
+    cmd = DriveCommand(5.0, 1)
+    p = planar_rates(g, cmd)
+    for kw, wheels in (
+        (dict(omega=[0.0, 0.0, 1e308]), slice(None)),
+        (dict(omega=[0.0, 1e308, 0.0]), slice(None)),
+        (dict(beta_dot=3.0), slice(None)),
+        (dict(rho_dot=[0.0, -2.5]), [3, 5]),
+    ):
+        s = RoverState(psi=p.psi, **kw)
+        ca = contact_angles(g, s, cmd)
+        w = wheel_rates(g, s, ca.eta, cmd)
+        assert w.fallback[0] and w.failed[0][wheels].all() and ca.failed[0][wheels].all()
+        np.testing.assert_array_equal(w.theta_dot[0], p.theta_dot)
+    ok = RoverState(psi=p.psi, omega=[0.0, 0.9 * g.rate_limit, 0.0])
+    assert not wheel_rates(g, ok, contact_angles(g, ok, cmd).eta, cmd).fallback[0]

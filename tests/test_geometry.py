@@ -46,7 +46,7 @@ def test_osr_preset_is_reversed_but_user_frame_is_the_osr_own():
 @pytest.mark.parametrize(
     ("field", "value"),
     [("X_od", 0.31), ("Z_od", -0.80), ("kappa3", 0.70), ("kappa4", 0.6), ("R_w", -1.0),
-     ("theta_dot_max", 0.0), ("l_fd", float("nan")), ("steer_limit", 2.0)],
+     ("theta_dot_max", 0.0), ("l_fd", float("nan")), ("steer_limit", 2.0), ("rate_limit", 0.0)],
 )  # fmt: skip
 def test_violations_name_the_parameter(field, value):
     g = RoverGeometry.preset("curiosity")

@@ -44,8 +44,9 @@ def _finite(x: float) -> bool:
 def _sample_setup(i, omega, beta, beta_dot, rho, lim):
     """Per-sample validity and the trigonometry shared by the wheels (rocker, both bogies)."""
     b = beta[i]
-    ok = _finite(b) and _finite(beta_dot[i]) and _finite(omega[i, 0]) and _finite(omega[i, 1])
-    ok = ok and _finite(omega[i, 2]) and abs(b) <= lim[2]
+    w = lim[4]  # |x| <= w is False for NaN: the rate bounds also reject non-finite rates
+    ok = abs(beta_dot[i]) <= w and abs(omega[i, 0]) <= w and abs(omega[i, 1]) <= w
+    ok = ok and abs(omega[i, 2]) <= w and abs(b) <= lim[2]
     if not ok:
         b = 0.0
     cb = math.cos(b)
@@ -63,7 +64,7 @@ def _sample_setup(i, omega, beta, beta_dot, rho, lim):
 def _wheel_setup(i, j, omega, beta_dot, rho_dot, psi, L, lim, ok, okl, okr, cb, sb, cal, sal, car, sar):
     """Chain of wheel j in sample i (kinematics.chain, known_motion): validity, position, steering
     trigonometry, the velocity part known from the rates, and the link's angular velocity. ``L`` rows:
-    db_x, db_z, dw_x, dw_y, dw_z (6 each); ``lim``: Dx, Dz, beta_limit, rho_limit."""
+    db_x, db_z, dw_x, dw_y, dw_z (6 each); ``lim``: Dx, Dz, beta_limit, rho_limit, rate_limit."""
     left = j % 2 == 0
     sgn = 1.0 if left else -1.0
     p = psi[i, j]
@@ -76,7 +77,7 @@ def _wheel_setup(i, j, omega, beta_dot, rho_dot, psi, L, lim, ok, okl, okr, cb, 
     sa = sr
     if j >= 2:
         rd = rho_dot[i, 0] if left else rho_dot[i, 1]
-        ok = ok and (okl if left else okr) and _finite(rd)
+        ok = ok and (okl if left else okr) and abs(rd) <= lim[4]
         ca = cal if left else car
         sa = sal if left else sar
     if not ok:
@@ -129,8 +130,10 @@ def contact_kernel(omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, m
                 vxw = ca * cp * Vx + sp * Vy - sa * cp * Vz
                 vzw = sa * Vx + ca * Vz
                 if abs(vxw) >= min_speed:
-                    e = -math.atan(vzw / vxw)
-                    bad = False
+                    ratio = vzw / vxw
+                    if _finite(ratio):
+                        e = -math.atan(ratio)
+                        bad = False
             eta[i, j] = e
             failed[i, j] = bad
     return eta, failed
@@ -282,6 +285,7 @@ def rates_kernel(
             for j in range(6):
                 if not _finite(td[j]):
                     use_planar = True
+                    best = -1  # an overflowing motion is no candidate: flag all six below
         if best < 0 and all_ok:
             for j in range(6):
                 failed[i, j] = True
@@ -307,5 +311,5 @@ def link_table(geom) -> tuple[np.ndarray, np.ndarray]:
 
     Lk = _links(geom)
     L = np.ascontiguousarray(np.stack([Lk.db_x, Lk.db_z, Lk.dw_x, Lk.dw_y, Lk.dw_z]))
-    lim = np.array([Lk.Dx, Lk.Dz, geom.beta_limit, geom.rho_limit])
+    lim = np.array([Lk.Dx, Lk.Dz, geom.beta_limit, geom.rho_limit, geom.rate_limit])
     return L, lim

@@ -40,12 +40,15 @@ def input_valid(geom: RoverGeometry, s: RoverState) -> np.ndarray:
     """``(N, 6)``: True where every input that wheel's kinematics uses is finite and in range.
 
     A wheel depends on omega, beta, beta_dot, its side's rho and rho_dot, and its own psi. Angles
-    beyond ``geom.beta_limit`` / ``geom.rho_limit`` or |psi| >= pi/2 are not physical and are rejected.
+    beyond ``geom.beta_limit`` / ``geom.rho_limit``, |psi| >= pi/2, and rates beyond
+    ``geom.rate_limit`` are not physical and are rejected.
     """
-    common = np.isfinite(s.omega).all(axis=1) & np.isfinite(s.beta) & np.isfinite(s.beta_dot)
+    # |x| <= limit is False for NaN, so these comparisons also reject non-finite entries
+    w = geom.rate_limit
     with np.errstate(invalid="ignore"):
+        common = (np.abs(s.omega) <= w).all(axis=1) & (np.abs(s.beta_dot) <= w)
         common &= np.abs(s.beta) <= geom.beta_limit
-        side = np.isfinite(s.rho_dot) & np.isfinite(s.rho) & (np.abs(s.rho) <= geom.rho_limit)
+        side = (np.abs(s.rho_dot) <= w) & (np.abs(s.rho) <= geom.rho_limit)
         psi_ok = np.isfinite(s.psi) & (np.abs(s.psi) < _PSI_MAX)
     side_of_wheel = np.where(SIDE > 0, 0, 1)
     per_wheel = np.where(ON_BOGIE, side[:, side_of_wheel], True)
@@ -89,9 +92,9 @@ def _contact_numpy(
     vx = ax.ex[0] * Vx + ax.ex[1] * Vy + ax.ex[2] * Vz
     vz = ax.ez[0] * Vx + ax.ez[1] * Vy + ax.ez[2] * Vz
     ok &= np.abs(vx) >= min_speed
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         eta = -np.arctan(vz / vx)  # eq 40: arctan of the ratio keeps eta in (-pi/2, pi/2) reversing
-    failed = ~ok
+    failed = ~ok | ~np.isfinite(eta)
     return ContactAngles(np.where(failed, fallback, eta), failed)
 
 

@@ -48,7 +48,8 @@ class RoverGeometry:
     Parameters are the paper's, in its internal frame (conventions §5). ``theta_dot_max`` is the
     drive-motor rate cap (rad/s); ``steer_limit`` the largest steering magnitude (rad) of a steerable
     wheel; ``beta_limit`` and ``rho_limit`` bound the rocker and bogie angles that the algorithm accepts
-    as physical (inputs beyond them are flagged, not used); ``steerable`` says which wheels steer.
+    as physical, ``rate_limit`` (rad/s) the attitude and suspension rates (inputs beyond them are
+    flagged, not used); ``steerable`` says which wheels steer.
     """
 
     l_fd: float
@@ -69,9 +70,18 @@ class RoverGeometry:
     steer_limit: float = math.radians(85.0)
     beta_limit: float = math.radians(45.0)
     rho_limit: float = math.radians(45.0)
+    rate_limit: float = 2.0
     steerable: tuple[bool, bool, bool, bool, bool, bool] = (True, True, False, False, True, True)
     reversed: bool = False
     name: str = "custom"
+
+    def __hash__(self) -> int:
+        # the core caches per-geometry constants; hashing 22 fields on every call costs microseconds
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash(tuple(getattr(self, f.name) for f in fields(self)))
+            object.__setattr__(self, "_hash", h)
+        return h
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -130,6 +140,8 @@ class RoverGeometry:
         for n in _KAPPAS:
             if not -math.pi / 2 < getattr(self, n) < math.pi / 2:
                 raise ValueError(f"{n}: must lie in (-pi/2, pi/2) rad, got {getattr(self, n)!r}")
+        if self.rate_limit <= 0:
+            raise ValueError(f"rate_limit: must be > 0 rad/s, got {self.rate_limit!r}")
         if self.theta_dot_max <= 0:
             raise ValueError(f"theta_dot_max: must be > 0 rad/s, got {self.theta_dot_max!r}")
         for n in ("steer_limit", "beta_limit", "rho_limit"):

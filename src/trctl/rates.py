@@ -160,9 +160,10 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
         wz[scaled] *= f
         k[scaled] = np.argmax(np.abs(td[scaled]), axis=1)
 
-    fallback = ~ok_in.all(axis=1) | ~any_valid | ~np.isfinite(td).all(axis=1)
-    # bad inputs flag their own wheels; with good inputs but no valid candidate, all six failed
-    failed = ~ok_in | eta_bad | (~any_valid & ok_in.all(axis=1))[:, None]
+    overflow = ~np.isfinite(td).all(axis=1)
+    fallback = ~ok_in.all(axis=1) | ~any_valid | overflow
+    # bad inputs flag their own wheels; with good inputs but no usable candidate, all six failed
+    failed = ~ok_in | eta_bad | ((~any_valid | overflow) & ok_in.all(axis=1))[:, None]
     if fallback.any():  # rule 4
         td[fallback] = planar.theta_dot
         xd[fallback] = planar.xdot
@@ -219,7 +220,10 @@ def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: Dr
     """
     s = _frame.state_in(geom, state)
     c = _frame.cmd_in(geom, cmd)
-    e = _frame.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
+    e = np.asarray(eta, dtype=float)
+    if e.shape != (s.n, 6):
+        e = np.broadcast_to(e, (s.n, 6))
+    e = _frame.wheels_in(geom, e, odd=True)
     if c.is_turn_in_place:
         return _out(geom, _turn_in_place(geom, s.n, c))
     if _kernel.AVAILABLE:

@@ -53,8 +53,9 @@ class RoverState:
         for k, a in arrays.items():
             if a.shape[0] != n:
                 a = np.broadcast_to(a, (n, *a.shape[1:]))
-            a = np.ascontiguousarray(a)
-            a.flags.writeable = False
+            if not a.flags.c_contiguous or a.flags.writeable or a.base is not None:
+                a = np.array(a, dtype=float, order="C")  # a private read-only copy: no aliasing
+                a.flags.writeable = False
             object.__setattr__(self, k, a)
 
     @property
