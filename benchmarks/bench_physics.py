@@ -1,8 +1,10 @@
 """Physics testbed speed: simulated seconds per wall second on one core (issue 5; floor 50x).
 
 Runs the complex-terrain drive (a shortened arc by default; ``--full`` for the 10 m course) with TRCTL
-off and on, and, as the baseline measured in the same run, the bare physics (``mj_step`` with no
-control loop and no sensing) over the same simulated time, so the loop's overhead shows as a ratio.
+off and on, whole scenarios (model build, settling, the controller at 8 Hz, sampling at 16 Hz, decode),
+and, as the baseline measured in the same run, the bare physics (``mujoco.mj_step`` with no control
+loop, no sensing and no rolling-resistance refresh) over the same simulated time, so the loop's
+overhead shows as a ratio.
 
     python benchmarks/bench_physics.py [--full]
 """
@@ -44,11 +46,13 @@ def main() -> None:
     p.settle(2.0)
     p.command(np.full(6, g.theta_dot_max), np.zeros(6))
     n = int(rows[0][1] / p.cfg.timestep)
+    import mujoco
+
     t = time.perf_counter()
-    p.step(n)
+    mujoco.mj_step(p.model, p.data, nstep=n)  # no rolling-resistance refresh, no sensing, no control
     rows.append(("bare mj_step (baseline)", n * p.cfg.timestep, time.perf_counter() - t))
     base = rows[-1][1] / rows[-1][2]
-    print(f"complex-terrain, length scale {scale}, timestep {p.cfg.timestep * 1e3:.0f} ms, one core")
+    print(f"complex-terrain, length scale {scale}, timestep {p.cfg.timestep * 1e3:.2f} ms, one core")
     for name, sim, wall in rows:
         rt = sim / wall
         print(f"{name:<26} {sim:7.1f} s sim {wall:6.2f} s wall {rt:6.1f}x real time "

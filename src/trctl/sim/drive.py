@@ -218,7 +218,7 @@ class _Loop:
     def cycle(self, step: DriveStep | None, psi: np.ndarray | None = None):
         """One control cycle; ``psi`` overrides the steering targets (steering phase)."""
         p, o = self.plant, self.o
-        s = p.sensors()
+        s = p.sensors(self.last)  # the latest sample is the current state
         nan2 = (math.nan, math.nan)
         out = self.ctrl.step(
             ControllerSample(
