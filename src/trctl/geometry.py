@@ -340,6 +340,7 @@ def _osr() -> RoverGeometry:
         X_od=0.003078193453938911,
         Z_od=-0.2618891692353798,
         theta_dot_max=5.33,  # 0.4 m/s nominal; the motors' no-load 23.35 rad/s is not reachable loaded
+        rate_limit=20.0,  # a 15 kg rover at 0.4 m/s over 0.13 m links: real suspension rates pass 2 rad/s
         reversed=True,
         name="osr",
     ).validate()
