@@ -110,7 +110,7 @@ class DriveOptions:
     suppressor's current threshold (it must match the plant's current model); ``measured_rates``:
     hand the controller the plant's true suspension rates instead of letting it differentiate the
     angles as Curiosity does; ``params``: full controller parameters (``trctl`` and ``wheelie`` still
-    set ``trctl_enabled`` and ``wheelie.enabled``); ``kernel``: the controller's kernel."""
+    set ``trctl_enabled`` and ``wheelie.enabled``)."""
 
     trctl: bool = True
     wheelie: bool = True
@@ -122,7 +122,6 @@ class DriveOptions:
     wheelie_current_threshold: float | None = None
     measured_rates: bool = False
     params: ControllerParams | None = None
-    kernel: str = "auto"
 
     def controller_params(self) -> ControllerParams:
         p = self.params or ControllerParams()
@@ -209,7 +208,7 @@ class _Loop:
             n_samp = self.n_ctrl // max(1, round(self.n_ctrl / n_samp))
         self.n_samp = n_samp
         self.per_cycle = self.n_ctrl // n_samp
-        self.ctrl = Controller(plant.geom, o.controller_params(), kernel=o.kernel)
+        self.ctrl = Controller(plant.geom, o.controller_params())
         self.records: list[dict] = []
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
