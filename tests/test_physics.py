@@ -257,3 +257,28 @@ def test_fig13_plot_and_simulate_verb_show_the_wheelie(fig13, tmp_path):
     assert "wheelie detections 0" in res.output and out.exists() and (tmp_path / "w.png").exists()
     peak = float(res.output.split("max bogie angle L ")[1].split(" deg")[0])
     assert peak > math.degrees(G.rho_limit) - 1.0
+
+
+def test_other_campaign_groups_run_to_completion_with_sane_numbers():
+    from trctl.sim.scenarios import run_scenario
+
+    out = {}
+    for name in ("sand-incline-up", "sand-incline-down", "waypoint", "disabled-wheel"):
+        r, p = run_scenario(name, length_scale=0.3 if name != "waypoint" else 1.0)
+        s = r.samples
+        m = s["driving"]
+        assert m.sum() > 50 and np.isfinite(s["resultant"]).all() and np.isfinite(s["torque"]).all()
+        arcs = [st for st in r.steps if st["kind"] == "arc"]
+        assert arcs and not any(st["timeout"] for st in arcs), name
+        for st in arcs:  # slip below 20 % on every arc
+            assert st["travelled"] > 0.8 * abs(st["length"]), (name, st)
+        out[name] = r
+    up, down = (np.abs(out[k].samples["torque"][out[k].samples["driving"]]).mean() for k in
+                ("sand-incline-up", "sand-incline-down"))  # fmt: skip
+    assert up > 2.0 * down  # climbing costs torque, descending brakes little
+    wp = [st for st in out["waypoint"].steps if st["kind"] == "waypoint"][0]
+    assert wp["reached"] and wp["error"] < 0.25
+    s = out["disabled-wheel"].samples
+    m = s["driving"]
+    assert np.abs(s["wheel_rate"][m, 5]).max() < 0.01  # RR locked...
+    assert s["normal"][m, 5].mean() > 100.0 and s["tangential"][m, 5].mean() > 50.0  # ...and dragged
