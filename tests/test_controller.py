@@ -1,5 +1,6 @@
-"""trctl.Controller: kernels equal to the core, modes and fallbacks, rate filter, timeout, telemetry,
-and the never-raises property over >= 100,000 corrupted samples (issue 4 part B)."""
+"""trctl.Controller: commands equal to the public core on the sensed state, modes and fallbacks, rate
+filter, timeout, telemetry, and the never-raises property over >= 100,000 corrupted samples (issue 4
+part B)."""
 
 import math
 
@@ -8,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trctl import DriveCommand, RoverGeometry, RoverState, _kernel, contact_angles, planar_rates, wheel_rates
+from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
+from trctl.contact import input_valid
 from trctl.controller import (
     TELEMETRY_FIELDS,
     Controller,
@@ -17,8 +19,8 @@ from trctl.controller import (
     _speed_ratio,
     step_timeout,
 )
-from trctl.params import Algorithm, ControllerParams, ControlMode, TelemMode, TimeoutParams
-from trctl.telemetry import FIELDS, records_to_columns, speed_ratio
+from trctl.params import Algorithm, ControllerParams, ControlMode, TelemMode, TimeoutParams, WheelieParams
+from trctl.telemetry import FIELDS, records_to_columns, speed_ratio, stack_wheels
 
 CUR = RoverGeometry.preset("curiosity")
 PRESETS = ["curiosity", "perseverance", "osr"]
@@ -42,40 +44,140 @@ def random_states(g: RoverGeometry, cmd: DriveCommand, n: int, seed: int, bad: f
     return d
 
 
-@pytest.mark.parametrize(
-    "kernel",
-    [
-        pytest.param("numba", marks=pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba missing")),
-        "python",
-    ],
-)
+def _held(eta: np.ndarray, failed: np.ndarray) -> np.ndarray:
+    """Each wheel's last estimate that did not fail (0 before the first), sample by sample."""
+    out = np.zeros_like(eta)
+    last = np.zeros(6)
+    for i in range(eta.shape[0]):
+        last = np.where(failed[i], last, eta[i])
+        out[i] = last
+    return out
+
+
 @pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("radius", [math.inf, 4.0, -2.5, 0.0])
 @pytest.mark.parametrize("direction", [1, -1])
-def test_controller_kernels_equal_core_on_random_and_bad_states(kernel, preset, radius, direction):
+def test_controller_commands_are_the_public_core_on_the_sensed_state_with_held_angles(
+    preset, radius, direction
+):
+    """A run of random states, 1 % of them corrupted (NaN/inf angles and attitude rates, measured rates
+    beyond the plausibility limit), equals the vectorised public core on the same states: contact angles
+    with each failed wheel holding its last good angle, the rates at those angles (planar for a turn in
+    place), the flags, and the planar fallback of bad samples. Wheelie suppression is off (it changes
+    the rates on purpose; tests/test_wheelie.py)."""
     g = RoverGeometry.preset(preset)
     cmd = DriveCommand(radius, direction)
     n = 400
-    d = random_states(g, cmd, n, seed=hash((preset, radius, direction)) % 2**32, bad=0.01)
+    rng = np.random.default_rng(hash((preset, radius, direction)) % 2**32)
+    d = random_states(g, cmd, n, seed=int(rng.integers(2**32)))
+    for k in ("omega", "beta", "rho", "psi"):
+        m = rng.random(d[k].shape) < 0.01
+        d[k][m] = rng.choice([np.nan, np.inf, -np.inf, 2.0, -3.0], m.sum())
+    for k in ("beta_dot", "rho_dot"):  # measured rates must stay finite: NaN means "not measured"
+        m = rng.random(d[k].shape) < 0.01
+        d[k][m] = rng.choice([2.5, -3.0, 1e300], m.sum())
+    step = DriveStep.turn_in_place(direction * 100.0) if radius == 0.0 else DriveStep.with_radius(
+        radius, direction * 1e4)  # fmt: skip
+    P = ControllerParams(wheelie=WheelieParams(enabled=False))
+    c = Controller(g, P)
+    outs = [c.step(ControllerSample(time=i * 0.125, omega=d["omega"][i], beta=d["beta"][i],
+                                    beta_dot=d["beta_dot"][i], rho=d["rho"][i], rho_dot=d["rho_dot"][i],
+                                    steer=d["psi"][i], step=step)) for i in range(n)]  # fmt: skip
+    assert c.internal_errors == 0 and all(o.driving for o in outs)
+    cols = records_to_columns([o.telemetry for o in outs])
+    core = g.with_(rate_limit=min(g.rate_limit, P.max_attitude_rate))  # the controller's limit wins
     s = RoverState(**d)
-    fb = np.random.default_rng(3).uniform(-0.2, 0.2, (n, 6))
-    ca = contact_angles(g, s, cmd, fallback=fb)
-    w = wheel_rates(g, s, ca.eta, cmd)
-    c = Controller(g, kernel=kernel)
-    K = c._kernel
-    C = K.prepare(cmd)
-    for i in range(n):
-        o = K.run(C, d["omega"][i], d["beta"][i], d["beta_dot"][i], d["rho"][i], d["rho_dot"][i],
-                  d["psi"][i], fb[i], True)  # fmt: skip
-        np.testing.assert_allclose(o.eta, ca.eta[i], rtol=1e-9, atol=1e-12)
-        assert o.contact_fail == ca.failed[i].tolist()
-        np.testing.assert_allclose(o.theta_dot, w.theta_dot[i], rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose([o.xdot, o.zdot, o.omega_z], [w.xdot[i], w.zdot[i], w.omega_z[i]],
-                                   rtol=1e-9, atol=1e-12)  # fmt: skip
-        assert o.fallback == bool(w.fallback[i])
-        if not w.fallback[i]:
-            assert o.limiting == w.limiting_wheel[i]
-            assert o.rate_fail == w.failed[i].tolist()
+    ca = contact_angles(core, s, cmd, fallback=np.nan)
+    eta = _held(ca.eta, ca.failed)
+    np.testing.assert_allclose(stack_wheels(cols, "f_contact_angle"), eta, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(stack_wheels(cols, "f_contact_fail"), ca.failed)
+    bad = ~input_valid(core, s).all(axis=1)
+    assert bad.any() and (cols["f_input_fault"][bad]).all()
+    td = stack_wheels(cols, "f_theta_dot_cmd")
+    p = planar_rates(g, cmd)
+    if radius == 0.0:
+        np.testing.assert_array_equal(td, np.broadcast_to(p.theta_dot, td.shape))
+        assert (cols["f_trctl_algorithm"] == int(Algorithm.PLANAR)).all()
+        return
+    w = wheel_rates(core, s, eta, cmd)
+    np.testing.assert_allclose(td, w.theta_dot, rtol=1e-12, atol=1e-15)
+    for k, want in (("xdot_cmd", w.xdot), ("zdot_cmd", w.zdot), ("omega_z_cmd", w.omega_z)):
+        np.testing.assert_allclose(cols[k], want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(stack_wheels(cols, "f_rate_fail"), w.failed)
+    np.testing.assert_array_equal(cols["limiting_wheel"], w.limiting_wheel)
+    np.testing.assert_array_equal(cols["f_trctl_algorithm"] == int(Algorithm.PLANAR), w.fallback)
+    assert w.fallback[bad].all() and (td[bad] == p.theta_dot).all()
+
+
+@pytest.mark.parametrize("rate_limit, over", [(2.0, 1.5), (1.0, 1.5), (20.0, 3.0)])
+def test_implausible_rate_is_rejected_and_flagged_by_the_one_limit(rate_limit, over):
+    """The core's ``rate_limit`` lowered to the controller's ``max_*_rate`` (2 rad/s) is the only rate
+    check: a rate beyond the smaller of the two gives planar rates *and* the input-fault flag (a geometry
+    with a tighter limit is honoured and flagged; a looser one, such as the OSR's 20 rad/s, does not
+    loosen the controller's); just below it, TRCTL runs."""
+    g = CUR.with_(rate_limit=rate_limit)
+    lim = min(rate_limit, 2.0)
+    step = DriveStep.arc(1.0, 0.1)
+    kw = climbing_kw(g, step)
+    p = planar_rates(g, step.command())
+    for field_, val in (
+        ("omega", (0.0, over, kw["omega"][2])),
+        ("beta_dot", over),
+        ("rho_dot", (0.0, -over)),
+    ):
+        c = Controller(g)
+        ok = drive(c, step, 2, **kw)[-1]
+        assert ok.algorithm == Algorithm.ADAPTIVE and not ok.input_fault
+        o = c.step(ControllerSample(time=0.25, step=step, **{**kw, field_: val}))
+        if over > lim:
+            assert o.input_fault and "bad state input" in o.fault and o.algorithm == Algorithm.PLANAR
+            np.testing.assert_array_equal(o.theta_dot, p.theta_dot)
+        else:
+            assert not o.input_fault and o.algorithm == Algorithm.ADAPTIVE
+
+
+def _edges(limit: float) -> list[float]:
+    e = [limit * f for f in (1 - 1e-3, 1 - 1e-9, 1.0, 1 + 1e-9, 1 + 1e-3)]
+    return [*e, *(-x for x in e)]
+
+
+@settings(max_examples=400, deadline=None, derandomize=True)
+@given(data=st.data(), preset=st.sampled_from([*PRESETS, "tight"]))
+def test_validity_screen_never_passes_a_sample_the_core_rejects(data, preset):
+    """``Controller._surely_valid`` skips the core's ``input_valid`` only for samples it would accept:
+    ordinary samples with one or two inputs moved onto or next to the core's limits, or non-finite."""
+    tight = CUR.with_(rate_limit=0.7, beta_limit=0.3, rho_limit=0.4)
+    g = tight if preset == "tight" else RoverGeometry.preset(preset)
+    c = Controller(g)
+    core = c._core
+    w, b, r = core.rate_limit, core.beta_limit, core.rho_limit
+    lims = [w] * 6 + [b, r, r] + [math.pi / 2 - 1e-3] * 6  # omega, beta_dot, rho_dot, beta, rho, psi
+    x = [data.draw(st.floats(-0.9 * lim, 0.9 * lim)) for lim in lims]
+    for _ in range(data.draw(st.integers(1, 2))):
+        k = data.draw(st.integers(0, len(x) - 1))
+        pool = [*_edges(lims[k]), math.nan, math.inf, -math.inf]
+        if k >= 9:
+            pool += _edges(g.steer_limit)
+        x[k] = data.draw(st.sampled_from(pool))
+    om, (bd, r1d, r2d), beta, rho, steer = x[0:3], x[3:6], x[6], x[7:9], x[9:15]
+    if c._surely_valid(om, beta, bd, rho, r1d, r2d, steer):
+        s = RoverState(omega=om, beta=beta, beta_dot=bd, rho=rho, rho_dot=(r1d, r2d), psi=steer)
+        assert input_valid(core, s).all()
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_validity_screen_passes_ordinary_driving_states(preset):
+    g = RoverGeometry.preset(preset)
+    c = Controller(g)
+    d = random_states(g, DriveCommand(3.0, 1), 500, seed=5)
+    ok = [c._surely_valid(d["omega"][i], d["beta"][i], d["beta_dot"][i], d["rho"][i], d["rho_dot"][i][0],
+                          d["rho_dot"][i][1], d["psi"][i]) for i in range(500)]  # fmt: skip
+    assert all(ok)
+
+
+def test_unequal_attitude_and_suspension_rate_limits_are_refused_at_construction():
+    with pytest.raises(ValueError, match="max_attitude_rate .* max_suspension_rate"):
+        Controller(CUR, ControllerParams(max_attitude_rate=3.0))
 
 
 def drive(c: Controller, step: DriveStep | None, n: int, t0: float = 0.0, **kw) -> list:
