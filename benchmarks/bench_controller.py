@@ -1,12 +1,17 @@
-"""Benchmark: ``Controller.step`` latency per 8 Hz cycle and ``trctl replay`` throughput.
+"""Benchmark: ``Controller.step`` latency per 8 Hz cycle beside the bare core, and replay throughput.
 
 Run on demand: ``python benchmarks/bench_controller.py [--n 4000]``. For three scenarios (flat
 straight; an arc with suspension motion, the typical case; an inconsistent state where no candidate
 stays within the cap, the worst case: all six candidates evaluated and rates scaled) it prints the
-median and 99th-percentile latency of one ``step`` for each kernel, with the ``core`` kernel (the
-public ``contact_angles`` + ``wheel_rates`` at N = 1) as the baseline measured in the same run, and
-the ratio. Then replay throughput in samples/s (in memory, and through a Parquet file). Floor (issue
-4): <= 100 us per cycle on the 2-core project machine.
+median and 99th-percentile latency of one ``step``, and, as the baseline measured in the same run, of
+the bare public core pair the step wraps (``contact_angles`` + ``wheel_rates``, N = 1) on the very
+states the controller built (read back from its telemetry), and of building that one-sample
+``RoverState``. The three are timed sample by sample in alternation, so load on a shared machine hits
+them alike; step - pair - state is the rest of the shell's cost (inputs, validity screen, rate filter,
+wheelie, timeout, telemetry record). Then the per-cycle cost of ``trctl.telemetry.speed_ratio`` on a
+(1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
+through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
+project machine. The load average is printed: the figures mean little on a busy machine.
 """
 
 from __future__ import annotations
@@ -22,13 +27,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from trctl import RoverGeometry, planar_rates  # noqa: E402
-from trctl.controller import Controller, ControllerSample, DriveStep  # noqa: E402
+from trctl import RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates  # noqa: E402
+from trctl.controller import Controller, ControllerSample, DriveStep, _speed_ratio  # noqa: E402
 from trctl.logs import read_table, write_table  # noqa: E402
+from trctl.params import ControllerParams  # noqa: E402
 from trctl.replay import replay, synthetic_sensor_log  # noqa: E402
+from trctl.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
+
+FLOOR_US = 100.0
 
 
-def samples(g: RoverGeometry, scenario: str, n: int) -> list[ControllerSample]:
+def samples(g: RoverGeometry, scenario: str, n: int) -> tuple[DriveStep, list[ControllerSample]]:
     rng = np.random.default_rng(1)
     step = DriveStep.arc(1e4, 0.0 if scenario == "flat straight" else 2e3)
     p = planar_rates(g, step.command())
@@ -46,41 +55,94 @@ def samples(g: RoverGeometry, scenario: str, n: int) -> list[ControllerSample]:
             kw = dict(omega=(0.05, 0.08, p.omega_z), beta=0.2 + 0.01 * rng.normal(), rho=(0.3, -0.3),
                       beta_dot=0.08, rho_dot=(0.1, -0.1))  # fmt: skip
         out.append(ControllerSample(time=t[k], steer=tuple(p.psi), current=(0.3,) * 6, step=step, **kw))
-    return out
+    return step, out
 
 
-def latencies(c: Controller, ss: list[ControllerSample]) -> np.ndarray:
-    for s in ss[:50]:  # warm-up (numba dispatch, caches)
+def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> tuple[np.ndarray, ...]:
+    """Per sample: ``Controller.step`` and the bare core pair on the same state, alternated, us."""
+    c = Controller(g)
+    states = core_states(g, ss)
+    cmd = step.command()
+    fb = np.zeros(6)
+    for s, st in zip(ss[:50], states[:50], strict=False):  # warm-up (numba dispatch, caches)
         c.step(s)
+        wheel_rates(g, st, contact_angles(g, st, cmd, fallback=fb).eta, cmd)
     c.reset()
-    lat = np.empty(len(ss))
+    n = len(ss)
+    lat = np.empty((3, n))
+    fields = [(st.omega[0].tolist(), float(st.beta[0]), float(st.beta_dot[0]), st.rho[0].tolist(),
+               st.rho_dot[0].tolist(), st.psi[0].tolist()) for st in states]  # fmt: skip
     clock = time.perf_counter
-    for i, s in enumerate(ss):
+    for i in range(n):
+        s, st = ss[i], states[i]
+        om, b, bd, rho, rd, psi = fields[i]
         t0 = clock()
         c.step(s)
-        lat[i] = clock() - t0
-    return lat * 1e6
+        t1 = clock()
+        ca = contact_angles(g, st, cmd, fallback=fb)
+        wheel_rates(g, st, ca.eta, cmd)
+        t2 = clock()
+        RoverState(omega=om, beta=b, beta_dot=bd, rho=rho, rho_dot=rd, psi=psi)
+        lat[:, i] = t1 - t0, t2 - t1, clock() - t2
+    assert c.internal_errors == 0
+    return tuple(lat * 1e6)
+
+
+def core_states(g: RoverGeometry, ss: list[ControllerSample]) -> list[RoverState]:
+    """The one-sample states the controller hands the core, rebuilt from its telemetry (the suspension
+    rates are its filtered estimates; ROVER telemetry mode records the body rates)."""
+    c = Controller(g, ControllerParams(telem_mode="rover"))
+    cols = records_to_columns([c.step(s).telemetry for s in ss])
+    om = np.column_stack([cols[f"f_rover_{a}_rate"] for a in "xyz"])
+    rho = np.column_stack([cols["bogie_l"], cols["bogie_r"]])
+    rd = np.column_stack([cols["f_bogie_l_rate"], cols["f_bogie_r_rate"]])
+    psi = stack_wheels(cols, "steer")
+    bd, beta = cols["f_differential_rate"], cols["differential"]
+    return [
+        RoverState(omega=om[i], beta=beta[i], beta_dot=bd[i], rho=rho[i], rho_dot=rd[i], psi=psi[i])
+        for i in range(len(ss))
+    ]
+
+
+def speed_ratio_cost(g: RoverGeometry) -> None:
+    """Why the controller keeps a scalar twin of ``trctl.telemetry.speed_ratio``: its cost per cycle."""
+    rng = np.random.default_rng(0)
+    cmd, ref = rng.uniform(-0.2, 0.2, (2, 6))
+    lc, lr = cmd.tolist(), ref.tolist()
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        speed_ratio(np.array([lc]), np.array([lr]))
+    t1 = time.perf_counter()
+    for _ in range(n):
+        _speed_ratio(lc, lr)
+    t2 = time.perf_counter()
+    print(f"[speed ratio, one cycle] trctl.telemetry.speed_ratio on (1, 6): {(t1 - t0) / n * 1e6:.1f} us; "
+          f"scalar twin: {(t2 - t1) / n * 1e6:.1f} us")  # fmt: skip
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--n", type=int, default=4000, help="cycles per scenario and kernel")
+    ap.add_argument("--n", type=int, default=4000, help="cycles per scenario")
     ap.add_argument("--replay-n", type=int, default=20000, help="samples in the replay log")
     ap.add_argument("--rover", default="curiosity")
     args = ap.parse_args()
     g = RoverGeometry.preset(args.rover)
-    kernels = ["numba", "python", "core"]
-    print(f"rover {g.name}; {args.n} cycles per scenario; latency of Controller.step in us (median / p99)")
+    la = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"rover {g.name}; {args.n} cycles per scenario; {os.cpu_count()} CPUs, load average {la}")
+    print("latency in us, median / p99: Controller.step | bare core pair (contact_angles + wheel_rates,")
+    print("N = 1, prebuilt state) | building that one-sample RoverState")
     for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
-        ss = samples(g, scen, args.n)
-        res = {k: latencies(Controller(g, kernel=k), ss if k != "core" else ss[: max(500, args.n // 8)])
-               for k in kernels}  # fmt: skip
-        base = float(np.median(res["core"]))
-        for k in kernels:
-            med, p99 = float(np.median(res[k])), float(np.percentile(res[k], 99))
-            tag = "" if k == "core" else f"  {base / med:5.1f}x faster than core"
-            floor = "ok" if med <= 100 else "MISSED"
-            print(f"[{scen}] {k:>6}: {med:7.1f} / {p99:7.1f} us (floor 100 us: {floor}){tag}")
+        step, ss = samples(g, scen, args.n)
+        lc, lk, ls = latencies(g, step, ss)
+        (mc, pc), (mk, pk), (ms, ps) = (
+            (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls)
+        )
+        floor = "ok" if mc <= FLOOR_US else "MISSED"
+        print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | pair {mk:5.1f} / {pk:6.1f} | state {ms:5.1f} / "
+              f"{ps:6.1f}  step/pair {mc / mk:4.2f}x, rest of the shell {mc - mk - ms:5.1f} us  "
+              f"(floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
+    speed_ratio_cost(g)
     cols = synthetic_sensor_log(g, n=args.replay_n, seed=0)
     replay(synthetic_sensor_log(g, n=100), g)  # warm-up
     t0 = time.perf_counter()
@@ -97,6 +159,8 @@ def main() -> None:
     print(f"[replay] {n} samples: in memory {n / t_mem:,.0f} samples/s (controller loop alone "
           f"{n / r.seconds:,.0f}/s); Parquet in -> Parquet out {n / t_file:,.0f} samples/s; "
           f"{n / t_mem / 8:,.0f}x real time at 8 Hz")  # fmt: skip
+    la = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"load average at the end {la}")
 
 
 if __name__ == "__main__":

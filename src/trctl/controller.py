@@ -36,7 +36,16 @@ backward difference of the angle, low-passed with a first-order filter ``est += 
 ``a = dt / (tau + dt)`` (``rate_filter_tau``; 0 gives the raw difference). Measured rates are used
 as given when finite.
 
-Speed: SPEED_TBD
+Speed (``benchmarks/bench_controller.py`` on the 2-core project machine, load average below 1): a
+driving step takes about 150-175 us (median): the bare ``contact_angles`` + ``wheel_rates`` pair at
+N = 1 about 45-55 us, building the one-sample ``RoverState`` about 25-35 us, the shell's own Python
+(inputs, rate filter, wheelie, timeout, the telemetry record) the rest, about 60-85 us. That misses the
+100 us floor of issue 4 (the private-kernel path this replaced took about 90 us on the same machine)
+but is about 0.15 % of the 125 ms cycle. Two shortcuts keep the shell off the slow paths without a
+second copy of any rule: ``_surely_valid``, a screen strictly inside the core's ``input_valid`` (which
+alone costs about 30 us), decides ordinary samples and hands every doubtful one to the core; and the
+speed ratio uses ``_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 4 us against
+40 us on a (1, 6) array). Tests prove each equal to, or inside, the core's.
 """
 
 from __future__ import annotations
