@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
 from trctl.contact import input_valid
 from trctl.controller import (
+    _BUILT,
     TELEMETRY_FIELDS,
     Controller,
     ControllerSample,
@@ -362,15 +363,29 @@ def test_world_and_rover_telemetry_modes_fill_one_triple():
     assert r["f_trctl_telem_mode"] == int(TelemMode.ROVER)
 
 
-def test_record_has_exactly_the_telemetry_fields_and_converts_to_columns():
+def test_record_has_every_schema_field_in_order_with_each_wheel_in_its_column():
     step = DriveStep.arc(1.0, 0.2)
-    recs = [o.telemetry for o in drive(Controller(CUR), step, 5, **climbing_kw(CUR, step))]
-    assert set(TELEMETRY_FIELDS) == {f.name for f in FIELDS} and list(recs[0]) == list(TELEMETRY_FIELDS)
-    cols = records_to_columns(recs)
+    c = Controller(CUR)
+    outs = drive(c, step, 5, **climbing_kw(CUR, step))
+    names = [f.name for f in FIELDS]
+    assert TELEMETRY_FIELDS == tuple(names) and all(list(o.telemetry) == names for o in outs)
+    assert set(_BUILT) == set(names)  # the controller fills every field: none is left at its default
+    cols = records_to_columns([o.telemetry for o in outs])
     assert cols["f_trctl_active"].dtype == bool and cols["limiting_wheel"].dtype == np.int64
-    cm = np.column_stack([cols[f"f_wheel_rate_cmd_{s}"] for s in ("lf", "rf", "lm", "rm", "lr", "rr")])
-    td = np.column_stack([cols[f"f_theta_dot_cmd_{s}"] for s in ("lf", "rf", "lm", "rm", "lr", "rr")])
-    np.testing.assert_allclose(cm, td * CUR.R_w * 100)
+    td = stack_wheels(cols, "f_theta_dot_cmd")
+    np.testing.assert_array_equal(td, [o.theta_dot for o in outs])
+    np.testing.assert_array_equal(stack_wheels(cols, "steer_cmd"), [o.steer_cmd for o in outs])
+    np.testing.assert_allclose(stack_wheels(cols, "f_wheel_rate_cmd"), td * CUR.R_w * 100)
+    np.testing.assert_array_equal(stack_wheels(cols, "current"), np.full((5, 6), 0.3))
+    # after an internal error the record is still complete and in schema order
+    bad = c.step(object())  # type: ignore[arg-type]
+    assert c.internal_errors == 1 and list(bad.telemetry) == names and bad.input_fault
+    back = records_to_columns([bad.telemetry])
+    assert (
+        back["step_id"][0] == -1
+        and not back["f_trctl_active"][0]
+        and (stack_wheels(back, "f_theta_dot_cmd") == 0).all()
+    )
 
 
 def test_scalar_speed_ratio_equals_telemetry_speed_ratio():
