@@ -122,6 +122,8 @@ def contact_kernel(omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, m
                 i, j, omega, beta_dot, rho_dot, psi, L, lim, sok, okl, okr, cb, sb, cal, sal, car, sar
             )
             e = fallback[i, j]
+            if not _finite(e):  # a NaN fallback must not leak out as an estimate
+                e = 0.0
             bad = True
             if ok and v_ok:
                 Vx += vx0 - wz * Ay

@@ -43,6 +43,14 @@ def _planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     return res
 
 
+@lru_cache(maxsize=256)
+def _rolling_sense(geom: RoverGeometry, cmd: DriveCommand) -> np.ndarray:
+    """Sign of each wheel's planar rate, internal frame: the sense TRCTL may not reverse (rule 1)."""
+    s = np.sign(_planar_internal(geom, cmd).theta_dot)
+    s.flags.writeable = False
+    return s
+
+
 def _planar_uncached(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     cap = cmd.cap(geom.theta_dot_max)
     p = geom.wheel_positions

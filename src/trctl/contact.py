@@ -95,15 +95,18 @@ def _contact_numpy(
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         eta = -np.arctan(vz / vx)  # eq 40: arctan of the ratio keeps eta in (-pi/2, pi/2) reversing
     failed = ~ok | ~np.isfinite(eta)
-    return ContactAngles(np.where(failed, fallback, eta), failed)
+    fb = np.nan_to_num(fallback, nan=0.0, posinf=0.0, neginf=0.0)  # a NaN fallback must not leak out
+    return ContactAngles(np.where(failed, fb, eta), failed)
 
 
 def _fallback_internal(geom: RoverGeometry, fallback: np.ndarray | float, n: int) -> np.ndarray:
-    if isinstance(fallback, float | int) and math.isfinite(fallback):
+    """The caller's fallback angles as (N, 6), internal frame; non-finite entries count as 0 (the
+    kernel and the numpy path both replace them)."""
+    if isinstance(fallback, float | int):
         return np.full((n, 6), -float(fallback) if geom.reversed else float(fallback))
-    f = np.broadcast_to(np.asarray(fallback, dtype=float), (n, 6))
-    if not np.isfinite(f).all():  # a NaN fallback must not leak out as an estimate
-        f = np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)
+    f = np.asarray(fallback, dtype=float)
+    if f.shape != (n, 6):
+        f = np.broadcast_to(f, (n, 6))
     return _frame.wheels_in(geom, f, odd=True)
 
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _frame, _kernel
-from .ackermann import _planar_internal
+from .ackermann import _planar_internal, _rolling_sense
 from .contact import input_valid, sanitized
 from .geometry import RoverGeometry
 from .kinematics import Rows, chain, known_motion, rows
@@ -108,7 +108,7 @@ def _rates_kernel(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Driv
         s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(eta, dtype=float),
         L, lim, geom.R_w, cmd.cap(geom.theta_dot_max), cmd.is_straight,
         0.0 if cmd.is_straight else cmd.radius, float(cmd.direction),
-        np.sign(planar.theta_dot), planar.theta_dot, planar.xdot, planar.omega_z,
+        _rolling_sense(geom, cmd), planar.theta_dot, planar.xdot, planar.omega_z,
     )  # fmt: skip
     return WheelRates(*out)
 
@@ -123,7 +123,7 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
     eta_bad = ~np.isfinite(eta) | (np.abs(np.nan_to_num(eta)) >= math.pi / 2)
     eta0 = np.where(eta_bad, 0.0, eta)
     R = _rows_for(geom, sanitized(s), eta0)
-    sigma = np.broadcast_to(np.sign(planar.theta_dot), (n, 6))
+    sigma = np.broadcast_to(_rolling_sense(geom, cmd), (n, 6))
     xk, zk, wk, valid = _solve_candidates(R, cmd, sigma, cap, Rw)
     key = np.abs(wk if not cmd.is_straight else xk)
     rows_n = np.arange(n)

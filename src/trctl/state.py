@@ -9,17 +9,19 @@ import numpy as np
 
 __all__ = ["RoverState", "DriveCommand"]
 
-_SHAPES = {"omega": 3, "beta": 0, "beta_dot": 0, "rho": 2, "rho_dot": 2, "psi": 6}
+_SHAPES = (("omega", 3), ("beta", 0), ("beta_dot", 0), ("rho", 2), ("rho_dot", 2), ("psi", 6))
 
 
 def _as_samples(name: str, value: object, width: int) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if width == 0:
+        if a.ndim == 1:
+            return a
         if a.ndim > 1:
             raise ValueError(f"{name}: expected a scalar or shape (N,), got {a.shape}")
-        return a.reshape(-1)
+        return a.reshape(1)
     if a.ndim == 1 and a.shape[0] == width:
-        return a[None, :]
+        return a.reshape(1, width)
     if a.ndim != 2 or a.shape[1] != width:
         raise ValueError(f"{name}: expected shape ({width},) or (N, {width}), got {a.shape}")
     return a
@@ -45,17 +47,26 @@ class RoverState:
     psi: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self) -> None:
-        arrays = {k: _as_samples(k, getattr(self, k), w) for k, w in _SHAPES.items()}
-        sizes = {a.shape[0] for a in arrays.values()}
-        n = max(sizes)
-        if not sizes <= {1, n}:
-            raise ValueError(f"RoverState: inconsistent sample counts {sorted(sizes)}")
-        for k, a in arrays.items():
+        # Runs once per 8 Hz cycle in the controller, so it is written for N = 1 as much as for N = 1e6.
+        arrays = []
+        n = 1
+        for k, w in _SHAPES:
+            v = getattr(self, k)
+            a = _as_samples(k, v, w)
+            m = a.shape[0]
+            if m != 1 and m != n:
+                if n != 1:
+                    raise ValueError(f"RoverState: inconsistent sample counts ({n} and {m}, {k})")
+                n = m
+            # an array made here from a scalar or list is private; a caller's array is copied unless it
+            # is already a read-only, contiguous owner (another RoverState's), so nothing aliases
+            arrays.append((k, a, not isinstance(v, np.ndarray)))
+        for k, a, private in arrays:
             if a.shape[0] != n:
-                a = np.broadcast_to(a, (n, *a.shape[1:]))
-            if not a.flags.c_contiguous or a.flags.writeable or a.base is not None:
-                a = np.array(a, dtype=float, order="C")  # a private read-only copy: no aliasing
-                a.flags.writeable = False
+                a = np.array(np.broadcast_to(a, (n, *a.shape[1:])))
+            elif not private and not (a.flags.c_contiguous and not a.flags.writeable and a.base is None):
+                a = np.array(a, dtype=float, order="C")
+            a.flags.writeable = False
             object.__setattr__(self, k, a)
 
     @property
@@ -73,7 +84,7 @@ class RoverState:
     def take(self, idx: np.ndarray | slice | int) -> RoverState:
         """A sub-state of some samples."""
         s = idx if not isinstance(idx, int) else slice(idx, idx + 1)
-        return RoverState(**{k: getattr(self, k)[s] for k in _SHAPES})
+        return RoverState(**{k: getattr(self, k)[s] for k, _ in _SHAPES})
 
 
 @dataclass(frozen=True)
