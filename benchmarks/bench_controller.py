@@ -3,12 +3,12 @@
 Run on demand: ``python benchmarks/bench_controller.py [--n 4000]``. For three scenarios (flat
 straight; an arc with suspension motion, the typical case; an inconsistent state where no candidate
 stays within the cap, the worst case: all six candidates evaluated and rates scaled) it prints the
-median and 99th-percentile latency of one ``step``, and, as the baseline measured in the same run, of
-the bare public core pair the step wraps (``contact_angles`` + ``wheel_rates``, N = 1) on the very
-states the controller built (read back from its telemetry), and of building that one-sample
-``RoverState``. The three are timed sample by sample in alternation, so load on a shared machine hits
-them alike; step - pair - state is the rest of the shell's cost (inputs, validity screen, rate filter,
-wheelie, timeout, telemetry record). Then the per-cycle cost of ``trctl.telemetry.speed_ratio`` on a
+median and 99th-percentile latency of one ``step`` and, as baselines measured in the same run on the
+very states the controller built (read back from its telemetry), of the core call the step makes
+(``SampleSolver.solve``) and of the batch API at N = 1 (building a ``RoverState``, ``contact_angles``
++ ``wheel_rates``). They are timed sample by sample in alternation, so load on a shared machine hits
+them alike; step - solve is the shell's own cost (inputs, rate filter, wheelie, timeout, telemetry
+record). Then the per-cycle cost of ``trctl.telemetry.speed_ratio`` on a
 (1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
 through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
 project machine. The load average is printed: the figures mean little on a busy machine.
@@ -32,6 +32,7 @@ from trctl.controller import Controller, ControllerSample, DriveStep, _speed_rat
 from trctl.logs import read_table, write_table  # noqa: E402
 from trctl.params import ControllerParams  # noqa: E402
 from trctl.replay import replay, synthetic_sensor_log  # noqa: E402
+from trctl.sample import SampleSolver  # noqa: E402
 from trctl.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
 
 FLOOR_US = 100.0
@@ -59,8 +60,9 @@ def samples(g: RoverGeometry, scenario: str, n: int) -> tuple[DriveStep, list[Co
 
 
 def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> tuple[np.ndarray, ...]:
-    """Per sample: ``Controller.step`` and the bare core pair on the same state, alternated, us."""
+    """Per sample: ``Controller.step``, its core call and the batch API on the same state, alternated, us."""
     c = Controller(g)
+    solver = SampleSolver(g)
     states = core_states(g, ss)
     cmd = step.command()
     fb = np.zeros(6)
@@ -70,6 +72,7 @@ def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> 
     c.reset()
     n = len(ss)
     lat = np.empty((3, n))
+    fb6 = [0.0] * 6
     fields = [(st.omega[0].tolist(), float(st.beta[0]), float(st.beta_dot[0]), st.rho[0].tolist(),
                st.rho_dot[0].tolist(), st.psi[0].tolist()) for st in states]  # fmt: skip
     clock = time.perf_counter
@@ -79,10 +82,10 @@ def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> 
         t0 = clock()
         c.step(s)
         t1 = clock()
-        ca = contact_angles(g, st, cmd, fallback=fb)
-        wheel_rates(g, st, ca.eta, cmd)
+        solver.solve(cmd, om, b, bd, rho, rd, psi, fb6)
         t2 = clock()
-        RoverState(omega=om, beta=b, beta_dot=bd, rho=rho, rho_dot=rd, psi=psi)
+        st1 = RoverState(omega=om, beta=b, beta_dot=bd, rho=rho, rho_dot=rd, psi=psi)
+        wheel_rates(g, st1, contact_angles(g, st1, cmd, fallback=fb).eta, cmd)
         lat[:, i] = t1 - t0, t2 - t1, clock() - t2
     assert c.internal_errors == 0
     return tuple(lat * 1e6)
@@ -130,8 +133,8 @@ def main() -> None:
     g = RoverGeometry.preset(args.rover)
     la = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"rover {g.name}; {args.n} cycles per scenario; {os.cpu_count()} CPUs, load average {la}")
-    print("latency in us, median / p99: Controller.step | bare core pair (contact_angles + wheel_rates,")
-    print("N = 1, prebuilt state) | building that one-sample RoverState")
+    print("latency in us, median / p99: Controller.step | its core call (SampleSolver.solve) | the batch")
+    print("API at N = 1 (RoverState + contact_angles + wheel_rates)")
     for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
         step, ss = samples(g, scen, args.n)
         lc, lk, ls = latencies(g, step, ss)
@@ -139,9 +142,8 @@ def main() -> None:
             (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls)
         )
         floor = "ok" if mc <= FLOOR_US else "MISSED"
-        print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | pair {mk:5.1f} / {pk:6.1f} | state {ms:5.1f} / "
-              f"{ps:6.1f}  step/pair {mc / mk:4.2f}x, rest of the shell {mc - mk - ms:5.1f} us  "
-              f"(floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
+        print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
+              f"{ps:6.1f}  shell's own {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
     speed_ratio_cost(g)
     cols = synthetic_sensor_log(g, n=args.replay_n, seed=0)
     replay(synthetic_sensor_log(g, n=100), g)  # warm-up

@@ -86,7 +86,7 @@ def test_controller_commands_are_the_public_core_on_the_sensed_state_with_held_a
                                     steer=d["psi"][i], step=step)) for i in range(n)]  # fmt: skip
     assert c.internal_errors == 0 and all(o.driving for o in outs)
     cols = records_to_columns([o.telemetry for o in outs])
-    core = g.with_(rate_limit=min(g.rate_limit, P.max_attitude_rate))  # the controller's limit wins
+    core = g  # the rover's own rate_limit is the controller's only plausibility limit
     s = RoverState(**d)
     ca = contact_angles(core, s, cmd, fallback=np.nan)
     eta = _held(ca.eta, ca.failed)
@@ -110,14 +110,12 @@ def test_controller_commands_are_the_public_core_on_the_sensed_state_with_held_a
     assert w.fallback[bad].all() and (td[bad] == p.theta_dot).all()
 
 
-@pytest.mark.parametrize("rate_limit, over", [(2.0, 1.5), (1.0, 1.5), (20.0, 3.0)])
-def test_implausible_rate_is_rejected_and_flagged_by_the_one_limit(rate_limit, over):
-    """The core's ``rate_limit`` lowered to the controller's ``max_*_rate`` (2 rad/s) is the only rate
-    check: a rate beyond the smaller of the two gives planar rates *and* the input-fault flag (a geometry
-    with a tighter limit is honoured and flagged; a looser one, such as the OSR's 20 rad/s, does not
-    loosen the controller's); just below it, TRCTL runs."""
+@pytest.mark.parametrize("rate_limit, over", [(2.0, 1.5), (2.0, 2.5), (1.0, 1.5), (20.0, 3.0)])
+def test_implausible_rate_is_rejected_and_flagged_by_the_rovers_rate_limit(rate_limit, over):
+    """The geometry's ``rate_limit`` is the only rate check: a rate beyond it gives planar rates *and*
+    the input-fault flag; below it (the OSR's 20 rad/s lets real fast suspension motion through), TRCTL
+    runs."""
     g = CUR.with_(rate_limit=rate_limit)
-    lim = min(rate_limit, 2.0)
     step = DriveStep.arc(1.0, 0.1)
     kw = climbing_kw(g, step)
     p = planar_rates(g, step.command())
@@ -130,55 +128,11 @@ def test_implausible_rate_is_rejected_and_flagged_by_the_one_limit(rate_limit, o
         ok = drive(c, step, 2, **kw)[-1]
         assert ok.algorithm == Algorithm.ADAPTIVE and not ok.input_fault
         o = c.step(ControllerSample(time=0.25, step=step, **{**kw, field_: val}))
-        if over > lim:
+        if over > rate_limit:
             assert o.input_fault and "bad state input" in o.fault and o.algorithm == Algorithm.PLANAR
             np.testing.assert_array_equal(o.theta_dot, p.theta_dot)
         else:
             assert not o.input_fault and o.algorithm == Algorithm.ADAPTIVE
-
-
-def _edges(limit: float) -> list[float]:
-    e = [limit * f for f in (1 - 1e-3, 1 - 1e-9, 1.0, 1 + 1e-9, 1 + 1e-3)]
-    return [*e, *(-x for x in e)]
-
-
-@settings(max_examples=400, deadline=None, derandomize=True)
-@given(data=st.data(), preset=st.sampled_from([*PRESETS, "tight"]))
-def test_validity_screen_never_passes_a_sample_the_core_rejects(data, preset):
-    """``Controller._surely_valid`` skips the core's ``input_valid`` only for samples it would accept:
-    ordinary samples with one or two inputs moved onto or next to the core's limits, or non-finite."""
-    tight = CUR.with_(rate_limit=0.7, beta_limit=0.3, rho_limit=0.4)
-    g = tight if preset == "tight" else RoverGeometry.preset(preset)
-    c = Controller(g)
-    core = c._core
-    w, b, r = core.rate_limit, core.beta_limit, core.rho_limit
-    lims = [w] * 6 + [b, r, r] + [math.pi / 2 - 1e-3] * 6  # omega, beta_dot, rho_dot, beta, rho, psi
-    x = [data.draw(st.floats(-0.9 * lim, 0.9 * lim)) for lim in lims]
-    for _ in range(data.draw(st.integers(1, 2))):
-        k = data.draw(st.integers(0, len(x) - 1))
-        pool = [*_edges(lims[k]), math.nan, math.inf, -math.inf]
-        if k >= 9:
-            pool += _edges(g.steer_limit)
-        x[k] = data.draw(st.sampled_from(pool))
-    om, (bd, r1d, r2d), beta, rho, steer = x[0:3], x[3:6], x[6], x[7:9], x[9:15]
-    if c._surely_valid(om, beta, bd, rho, r1d, r2d, steer):
-        s = RoverState(omega=om, beta=beta, beta_dot=bd, rho=rho, rho_dot=(r1d, r2d), psi=steer)
-        assert input_valid(core, s).all()
-
-
-@pytest.mark.parametrize("preset", PRESETS)
-def test_validity_screen_passes_ordinary_driving_states(preset):
-    g = RoverGeometry.preset(preset)
-    c = Controller(g)
-    d = random_states(g, DriveCommand(3.0, 1), 500, seed=5)
-    ok = [c._surely_valid(d["omega"][i], d["beta"][i], d["beta_dot"][i], d["rho"][i], d["rho_dot"][i][0],
-                          d["rho_dot"][i][1], d["psi"][i]) for i in range(500)]  # fmt: skip
-    assert all(ok)
-
-
-def test_unequal_attitude_and_suspension_rate_limits_are_refused_at_construction():
-    with pytest.raises(ValueError, match="max_attitude_rate .* max_suspension_rate"):
-        Controller(CUR, ControllerParams(max_attitude_rate=3.0))
 
 
 def drive(c: Controller, step: DriveStep | None, n: int, t0: float = 0.0, **kw) -> list:
@@ -421,12 +375,12 @@ def _expected_faults(g, P, t, om, beta, rho, bdm, rdm, steer, cur, att) -> tuple
     with np.errstate(invalid="ignore"):
         state_ok = (
             np.isfinite(om).all(axis=1)
-            & (np.abs(om) <= P.max_attitude_rate).all(axis=1)
+            & (np.abs(om) <= g.rate_limit).all(axis=1)
             & (np.abs(beta) <= g.beta_limit)
             & (np.abs(rho) <= g.rho_limit).all(axis=1)
             & (np.abs(steer) < math.pi / 2 - 1e-3).all(axis=1)
-            & ~((np.abs(bdm) > P.max_suspension_rate) & np.isfinite(bdm))
-            & ~((np.abs(rdm) > P.max_suspension_rate) & np.isfinite(rdm)).any(axis=1)
+            & ~((np.abs(bdm) > g.rate_limit) & np.isfinite(bdm))
+            & ~((np.abs(rdm) > g.rate_limit) & np.isfinite(rdm)).any(axis=1)
         )
     # NaN means "not measured" (the rate comes from the angles); an infinite measurement is a fault
     other_bad = np.isinf(bdm) | np.isinf(rdm).any(axis=1)

@@ -15,17 +15,20 @@ from .state import DriveCommand, RoverState
 _FLIP_XY = np.array([-1.0, -1.0, 1.0])
 
 
+def arrays_in(
+    geom: RoverGeometry, omega, beta, beta_dot, rho, rho_dot, psi
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The state fields (leading sample axis) in the internal frame (§9); unchanged if not reversed."""
+    if not geom.reversed:
+        return omega, beta, beta_dot, rho, rho_dot, psi
+    return omega * _FLIP_XY, beta, beta_dot, -rho[:, ::-1], -rho_dot[:, ::-1], psi[:, REVERSED_WHEELS]
+
+
 def state_in(geom: RoverGeometry, s: RoverState) -> RoverState:
     if not geom.reversed:
         return s
-    return RoverState(
-        omega=s.omega * _FLIP_XY,
-        beta=s.beta,
-        beta_dot=s.beta_dot,
-        rho=-s.rho[:, ::-1],
-        rho_dot=-s.rho_dot[:, ::-1],
-        psi=s.psi[:, REVERSED_WHEELS],
-    )
+    o, b, bd, r, rd, p = arrays_in(geom, s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi)
+    return RoverState(omega=o, beta=b, beta_dot=bd, rho=r, rho_dot=rd, psi=p)
 
 
 def cmd_in(geom: RoverGeometry, c: DriveCommand) -> DriveCommand:

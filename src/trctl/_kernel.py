@@ -106,10 +106,12 @@ def _wheel_setup(i, j, omega, beta_dot, rho_dot, psi, L, lim, ok, okl, okr, cb, 
 
 @_jit
 def contact_kernel(omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, min_speed, L, lim):
-    """Eqs 16-40 per sample and wheel; returns eta (N, 6) and failed (N, 6)."""
+    """Eqs 16-40 per sample and wheel; returns eta (N, 6), failed (N, 6) and whether each wheel's
+    inputs were valid (N, 6) (``contact.input_valid``)."""
     n = beta.shape[0]
     eta = np.empty((n, 6))
     failed = np.empty((n, 6), dtype=np.bool_)
+    valid = np.empty((n, 6), dtype=np.bool_)
     for i in range(n):
         vx0 = v_body[i, 0]
         vy0 = v_body[i, 1]
@@ -138,7 +140,8 @@ def contact_kernel(omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, m
                         bad = False
             eta[i, j] = e
             failed[i, j] = bad
-    return eta, failed
+            valid[i, j] = ok
+    return eta, failed, valid
 
 
 @_jit

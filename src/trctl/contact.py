@@ -70,7 +70,7 @@ def _contact_internal(
     if not _kernel.AVAILABLE:
         return _contact_numpy(geom, s, v_body, fallback, min_speed)
     L, lim = _kernel.link_table(geom)
-    eta, failed = _kernel.contact_kernel(
+    eta, failed, _ = _kernel.contact_kernel(
         s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(v_body, dtype=float),
         np.ascontiguousarray(fallback, dtype=float), float(min_speed), L, lim,
     )  # fmt: skip

@@ -3,10 +3,11 @@
 ``Controller.step(sample)`` runs once per control cycle. It keeps only what must persist between
 cycles: the last good contact angle of every wheel (a wheel whose estimate fails holds it), the
 suspension-rate filter, the POS integrator, the wheelie detector, the drive-step clock and odometry.
-The mathematics is the public core's: each cycle builds one one-sample ``trctl.RoverState`` and calls
+The mathematics is the core's: each cycle calls ``trctl.sample.SampleSolver`` — the one-sample path of
 ``trctl.contact_angles`` (with the last good angles as its fallback) and, on adaptive steps,
-``trctl.wheel_rates``; planar steps take ``trctl.planar_rates``. Whether a sample is fit to drive TRCTL
-is the core's own rule, ``trctl.contact.input_valid``.
+``trctl.wheel_rates``, proven equal to them — and planar steps take ``trctl.planar_rates``. Whether a
+sample is fit to drive TRCTL is the core's own rule (``trctl.contact.input_valid``), which the solver
+reports with the angles.
 
 Modes and fallbacks, each flagged in the telemetry record (``docs/user-guide.md`` §3):
 
@@ -21,9 +22,8 @@ Modes and fallbacks, each flagged in the telemetry record (``docs/user-guide.md`
   rates for that sample (``f_rate_fail_*`` on the wheels concerned, ``f_input_fault``): planar is the
   one motion known to be consistent, and mixing one planar wheel with five TRCTL wheels would make them
   fight.
-- Implausible rates: the core rejects |omega|, |beta_dot|, |rho_dot| beyond ``RoverGeometry.rate_limit``.
-  The controller runs the core on ``geom`` with that limit lowered to ``max_attitude_rate`` (which must
-  equal ``max_suspension_rate``: the core has one limit), so the one check both rejects the rates and
+- Implausible rates: the core rejects |omega|, |beta_dot|, |rho_dot| beyond the rover's
+  ``RoverGeometry.rate_limit`` (2 rad/s for Curiosity, 20 rad/s for the faster OSR); the same check
   raises the flag.
 - Repeated, backward or non-finite timestamps: no rate update and no integration for that sample (the
   last rate estimate is reused), ``f_input_fault``. A gap over ``max_dt`` resets the rate estimates to 0
@@ -36,16 +36,9 @@ backward difference of the angle, low-passed with a first-order filter ``est += 
 ``a = dt / (tau + dt)`` (``rate_filter_tau``; 0 gives the raw difference). Measured rates are used
 as given when finite.
 
-Speed (``benchmarks/bench_controller.py`` on the 2-core project machine, load average below 1): a
-driving step takes about 150-175 us (median): the bare ``contact_angles`` + ``wheel_rates`` pair at
-N = 1 about 45-55 us, building the one-sample ``RoverState`` about 25-35 us, the shell's own Python
-(inputs, rate filter, wheelie, timeout, the telemetry record) the rest, about 60-85 us. That misses the
-100 us floor of issue 4 (the private-kernel path this replaced took about 90 us on the same machine)
-but is about 0.15 % of the 125 ms cycle. Two shortcuts keep the shell off the slow paths without a
-second copy of any rule: ``_surely_valid``, a screen strictly inside the core's ``input_valid`` (which
-alone costs about 30 us), decides ordinary samples and hands every doubtful one to the core; and the
+Speed: ``benchmarks/bench_controller.py`` measures ``step`` beside the bare one-sample core call; the
 speed ratio uses ``_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 4 us against
-40 us on a (1, 6) array). Tests prove each equal to, or inside, the core's.
+40 us on a (1, 6) array), proven equal in the tests.
 """
 
 from __future__ import annotations
@@ -58,11 +51,10 @@ from operator import itemgetter
 import numpy as np
 
 from .ackermann import check_steering, planar_rates
-from .contact import contact_angles, input_valid
 from .geometry import REVERSED_WHEELS, RoverGeometry
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode
-from .rates import wheel_rates
-from .state import DriveCommand, RoverState
+from .sample import SampleSolver
+from .state import DriveCommand
 from .telemetry import FIELDS, empty_record, wheel_fields
 from .wheelie import WheelieSuppressor
 
@@ -80,10 +72,6 @@ __all__ = [
 DT_NOMINAL = 0.125
 _NAN = math.nan
 _REV = [int(i) for i in REVERSED_WHEELS]
-#: The validity screen (``Controller._surely_valid``): fractions of the core's limits, and a steering
-#: bound below the core's |psi| < pi/2 (minus its margin) that still exceeds any steer limit (85 deg).
-_SCREEN = 0.999
-_PSI_SCREEN = 0.95 * math.pi / 2
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -293,19 +281,6 @@ def _field_order() -> tuple[itemgetter, list]:
 _TO_FIELDS, _UNFILLED = _field_order()
 
 
-def _core_geometry(geom: RoverGeometry, params: ControllerParams) -> RoverGeometry:
-    """The geometry the core runs on: ``geom`` with ``rate_limit`` lowered to the controller's
-    plausibility limit, so the core's rejection of implausible rates is the controller's only one."""
-    a, s = params.max_attitude_rate, params.max_suspension_rate
-    if a != s:
-        raise ValueError(
-            f"max_attitude_rate ({a!r}) and max_suspension_rate ({s!r}) must be equal: the core rejects "
-            "implausible rates with one limit, RoverGeometry.rate_limit"
-        )
-    lim = min(geom.rate_limit, a)
-    return geom if lim == geom.rate_limit else geom.with_(rate_limit=lim)
-
-
 def _f(x: object) -> float:
     try:
         return float(x)  # type: ignore[arg-type]
@@ -333,8 +308,7 @@ class Controller:
     def __init__(self, geom: RoverGeometry, params: ControllerParams | None = None) -> None:
         self.geom = geom
         self.params = params if params is not None else ControllerParams()
-        self._core = g = _core_geometry(geom, self.params)  # raises for unequal rate limits
-        self._screen = (_SCREEN * g.rate_limit, _SCREEN * g.beta_limit, _SCREEN * g.rho_limit)
+        self._solver = SampleSolver(geom)
         self.cap = geom.theta_dot_max
         self.internal_errors = 0
         self.reset()
@@ -443,21 +417,6 @@ class Controller:
             out[j] = self._rate_est[j] if math.isfinite(m) or valid else _NAN
         return out
 
-    def _surely_valid(self, omega, beta, bd, rho, r1d, r2d, steer) -> bool:
-        """A sufficient condition for ``contact.input_valid``, strictly inside it: every input finite
-        (NaN and inf fail every ``<``), rates and angles below ``_SCREEN`` of the core's limits, |psi|
-        below ``_PSI_SCREEN``. False only means "ask the core"; tests check it never passes a sample
-        the core rejects."""
-        w, bl, rl = self._screen
-        p = _PSI_SCREEN
-        return (
-            abs(omega[0]) < w and abs(omega[1]) < w and abs(omega[2]) < w
-            and abs(bd) < w and abs(r1d) < w and abs(r2d) < w
-            and abs(beta) < bl and abs(rho[0]) < rl and abs(rho[1]) < rl
-            and -p < steer[0] < p and -p < steer[1] < p and -p < steer[2] < p
-            and -p < steer[3] < p and -p < steer[4] < p and -p < steer[5] < p
-        )  # fmt: skip
-
     def _cycle(self, s: ControllerSample) -> ControllerOutput:
         P = self.params
         faults: list[str] = []
@@ -494,18 +453,6 @@ class Controller:
         if not (meas[0] + meas[1] + meas[2]) * 0.0 == 0.0 and any(math.isinf(m) for m in meas):
             faults.append("infinite measured rate (the rate from the angles is used)")
         bd, r1d, r2d = self._rates_from_angles(t, dt_ok, gap, (beta, rho[0], rho[1]), meas)
-        # the core's one-sample state, built only when the core is called (it costs as much as a core call)
-        state: RoverState | None = None
-        # the core's own rule decides (contact.input_valid: finite, angles and rates within the limits
-        # of self._core, |psi| < 90 deg); it costs as much as contact_angles at N = 1, so a sample that
-        # passes the stricter screen is known valid without it. A reversed rover's internal frame only
-        # permutes and negates entries, so .all() is frame-free.
-        state_ok = self._surely_valid(omega, beta, bd, rho, r1d, r2d, steer)
-        if not state_ok:
-            state = RoverState(omega=omega, beta=beta, beta_dot=bd, rho=rho, rho_dot=(r1d, r2d), psi=steer)
-            state_ok = bool(input_valid(self._core, state).all())
-        if not state_ok:
-            faults.append("bad state input")
         # v * 0.0 is NaN exactly for a non-finite v, so one sum tests a whole group
         if not sum(v * 0.0 for v in current) + (roll + pitch + yaw) * 0.0 == 0.0:
             faults.append("non-finite current or attitude")
@@ -545,6 +492,24 @@ class Controller:
                 if self._elapsed > self._timeout:
                     self._fault_timeout = True
             driving = not self._done and not self._fault_timeout
+        # the core decides whether the sample is fit for TRCTL (finite, angles and rates within the
+        # geometry's limits, |psi| < 90 deg) and estimates the contact angles in the same call; every
+        # wheel whose estimate fails holds its last good angle (the fallback)
+        adaptive_step = not self._step_planar
+        res = self._solver.solve(
+            self._cmd if driving else None,
+            omega,
+            beta,
+            bd,
+            rho,
+            (r1d, r2d),
+            steer,
+            self._eta_good,
+            rates=adaptive_step,
+        )
+        state_ok = bool(res.inputs_valid.all())
+        if not state_ok:
+            faults.append("bad state input")
         input_fault = bool(faults)
         if self._fault_timeout:
             faults.append(f"drive-step timeout ({self._timeout:.2f} s)")
@@ -553,23 +518,14 @@ class Controller:
         enabled = P.trctl_enabled
         wheelie = [False] * 4
         if driving and self._cmd is not None:
-            adaptive_step = not self._step_planar
-            g, cmd = self._core, self._cmd
-            if state is None:
-                state = RoverState(
-                    omega=omega, beta=beta, beta_dot=bd, rho=rho, rho_dot=(r1d, r2d), psi=steer
-                )
-            # every wheel whose estimate fails holds its last good angle (the fallback)
-            ca = contact_angles(g, state, cmd, fallback=np.array(self._eta_good))
-            eta, cfail = ca.eta[0].tolist(), ca.failed[0].tolist()
+            eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
             for i in range(6):
                 if not cfail[i]:
                     self._eta_good[i] = eta[i]
             if adaptive_step:
-                w = wheel_rates(g, state, ca.eta, cmd)
-                td, rfail = w.theta_dot[0].tolist(), w.failed[0].tolist()
-                kx, kz, kw = float(w.xdot[0]), float(w.zdot[0]), float(w.omega_z[0])
-                limiting, core_fallback = int(w.limiting_wheel[0]), bool(w.fallback[0])
+                td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
+                kx, kz, kw = res.xdot, res.zdot, res.omega_z
+                limiting, core_fallback = res.limiting_wheel, res.fallback
             else:  # planar step: the step's planar rates (start_step); nothing of the rate solve can fail
                 td, rfail = list(self._ack), [False] * 6
                 kx, kw, limiting = self._planar_motion

@@ -11,8 +11,6 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     min_arc_length = 0.10         # m, arcs shorter than this are driven planar (Sec. 6)
     rate_filter_tau = 0.25        # s, low-pass time constant of the suspension rates from angles
     max_dt = 1.0                  # s, a gap longer than this resets the rate estimate (flagged)
-    max_attitude_rate = 2.0       # rad/s, |omega| beyond this is implausible: input fault, planar
-    max_suspension_rate = 2.0     # rad/s, the same for |beta_dot|, |rho_dot|
 
     [wheelie]                     # Sec. 3 and 6; see trctl.wheelie
     enabled = true
@@ -187,8 +185,6 @@ class ControllerParams:
     min_arc_length: float = 0.10
     rate_filter_tau: float = 0.25
     max_dt: float = 1.0
-    max_attitude_rate: float = 2.0
-    max_suspension_rate: float = 2.0
     wheelie: WheelieParams = field(default_factory=WheelieParams)
     timeout: TimeoutParams = field(default_factory=TimeoutParams)
 
@@ -201,8 +197,6 @@ class ControllerParams:
         "min_arc_length": ("num", 0.0, False, math.inf),
         "rate_filter_tau": ("num", 0.0, False, math.inf),
         "max_dt": ("num", 0.0, True, math.inf),
-        "max_attitude_rate": ("num", 0.0, True, math.inf),
-        "max_suspension_rate": ("num", 0.0, True, math.inf),
     }
 
     def __post_init__(self) -> None:
