@@ -7,8 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
-from trctl import _frame
+from trctl import DriveCommand, RoverGeometry, RoverState, _frame, contact_angles, planar_rates, wheel_rates
 from trctl.contact import input_valid
 from trctl.sample import SampleSolver
 
