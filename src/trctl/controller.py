@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from operator import itemgetter
 
 import numpy as np
 
@@ -219,15 +218,18 @@ def _speed_ratio(td: list[float], ref: list[float]) -> float:
     """Sec. 4.3 for one sample, unclipped: per wheel |commanded| / |planar|, the slowest commanded wheel
     dropped (a zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.telemetry.speed_ratio`` (same tie and zero rules; checked in tests)."""
-    items = []
-    for i in range(6):
-        a, b = abs(td[i]), abs(ref[i])
+    slowness, ratios = [], []
+    for x, y in zip(td, ref, strict=True):
+        a, b = abs(x), abs(y)
         if b == 0.0:
-            items.append((-1.0, i, 1.0 if a == 0.0 else math.inf))
+            slowness.append(-1.0)
+            ratios.append(1.0 if a == 0.0 else math.inf)
         else:
-            items.append((a, i, a / b))
-    items.sort()
-    return sorted(r for _, _, r in items[1:])[2]
+            slowness.append(a)
+            ratios.append(a / b)
+    del ratios[slowness.index(min(slowness))]  # the first of equally slow wheels, like a stable sort
+    ratios.sort()
+    return ratios[2]
 
 
 def _world_rates(omega: Sequence[float], roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
@@ -265,20 +267,17 @@ _BUILT: tuple[str, ...] = (
 )  # fmt: skip
 
 
-def _field_order() -> tuple[itemgetter, list]:
-    """The permutation from ``_BUILT`` order (plus the defaults of any field the controller does not
-    fill) to ``TELEMETRY_FIELDS`` order: one itemgetter per record instead of a dict lookup per key."""
-    pos = {k: i for i, k in enumerate(_BUILT)}
-    unknown = sorted(set(pos) - set(TELEMETRY_FIELDS))
-    if unknown or len(pos) != len(_BUILT):
+def _record_template() -> dict[str, float | int | bool]:
+    """A record of defaults in ``TELEMETRY_FIELDS`` order. Each cycle copies it and writes the ``_BUILT``
+    values by name: a copied dict keeps its keys' order and needs no resizing, so this is cheaper than
+    building a fresh 100-key dict in schema order (this runs at 8 Hz)."""
+    unknown = sorted(set(_BUILT) - set(TELEMETRY_FIELDS))
+    if unknown or len(set(_BUILT)) != len(_BUILT):
         raise RuntimeError(f"controller telemetry: not in trctl.telemetry.FIELDS or repeated: {unknown}")
-    extra = [f for f in FIELDS if f.name not in pos]
-    idx = iter(range(len(_BUILT), len(_BUILT) + len(extra)))
-    order = itemgetter(*(pos[f.name] if f.name in pos else next(idx) for f in FIELDS))
-    return order, [f.default for f in extra]
+    return {f.name: f.default for f in FIELDS}
 
 
-_TO_FIELDS, _UNFILLED = _field_order()
+_TEMPLATE = _record_template()
 
 
 def _f(x: object) -> float:
@@ -291,7 +290,7 @@ def _f(x: object) -> float:
 def _fseq(x: object, n: int) -> list[float]:
     """A length-n list of floats from whatever came in; malformed entries become NaN (flagged)."""
     try:
-        v = [float(a) for a in x]  # type: ignore[union-attr]
+        v = list(map(float, x))  # type: ignore[call-overload]
     except (TypeError, ValueError):
         return [_NAN] * n
     return v if len(v) == n else [_NAN] * n
@@ -310,6 +309,7 @@ class Controller:
         self.params = params if params is not None else ControllerParams()
         self._solver = SampleSolver(geom)
         self.cap = geom.theta_dot_max
+        self._angle_limits = (geom.beta_limit, geom.rho_limit, geom.rho_limit)  # beta, rho_l, rho_r
         self.internal_errors = 0
         self.reset()
 
@@ -397,24 +397,25 @@ class Controller:
     def _rates_from_angles(self, t: float, dt_ok: bool, gap: bool, angles, measured) -> list[float]:
         """Suspension rates: measured where finite, else the filtered backward difference."""
         tau, max_dt = self.params.rate_filter_tau, self.params.max_dt
-        lims = (self.geom.beta_limit, self.geom.rho_limit, self.geom.rho_limit)
+        est, last, last_t = self._rate_est, self._ang_last, self._ang_t  # updated in place
         out = [0.0, 0.0, 0.0]
         for j in range(3):
             a, m = angles[j], measured[j]
-            valid = math.isfinite(a) and abs(a) <= lims[j]
-            if math.isfinite(m):
-                self._rate_est[j] = m
+            valid = math.isfinite(a) and abs(a) <= self._angle_limits[j]
+            measured_ok = math.isfinite(m)
+            if measured_ok:
+                est[j] = m
             elif valid and dt_ok:
-                t0 = self._ang_t[j]
+                t0 = last_t[j]
                 h = t - t0 if math.isfinite(t0) else _NAN
                 if math.isfinite(h) and 0.0 < h <= max_dt:
-                    diff = (a - self._ang_last[j]) / h
-                    self._rate_est[j] += (h / (tau + h)) * (diff - self._rate_est[j])
+                    diff = (a - last[j]) / h
+                    est[j] += (h / (tau + h)) * (diff - est[j])
                 elif gap or (math.isfinite(h) and h > max_dt):
-                    self._rate_est[j] = 0.0
+                    est[j] = 0.0
             if valid and dt_ok:
-                self._ang_last[j], self._ang_t[j] = a, t
-            out[j] = self._rate_est[j] if math.isfinite(m) or valid else _NAN
+                last[j], last_t[j] = a, t
+            out[j] = est[j] if measured_ok or valid else _NAN
         return out
 
     def _cycle(self, s: ControllerSample) -> ControllerOutput:
@@ -450,19 +451,19 @@ class Controller:
 
         # ---- suspension rates (measured or from angles), plausibility of all rates
         meas = (beta_m, rho_m[0], rho_m[1])
-        if not (meas[0] + meas[1] + meas[2]) * 0.0 == 0.0 and any(math.isinf(m) for m in meas):
+        if any(map(math.isinf, meas)):
             faults.append("infinite measured rate (the rate from the angles is used)")
         bd, r1d, r2d = self._rates_from_angles(t, dt_ok, gap, (beta, rho[0], rho[1]), meas)
-        # v * 0.0 is NaN exactly for a non-finite v, so one sum tests a whole group
-        if not sum(v * 0.0 for v in current) + (roll + pitch + yaw) * 0.0 == 0.0:
+        # (roll + pitch + yaw) * 0.0 is NaN exactly when an angle is not finite (or they overflow)
+        if not (all(map(math.isfinite, current)) and (roll + pitch + yaw) * 0.0 == 0.0):
             faults.append("non-finite current or attitude")
 
         # ---- odometry and step clock: the previous command held over the elapsed interval
-        self.odometry += abs(self._xdot_prev) * dt_int
-        self._step_odo += abs(self._xdot_prev) * dt_int
+        ds = abs(self._xdot_prev) * dt_int
+        self.odometry += ds
+        self._step_odo += ds
         self._step_heading += abs(self._wz_prev) * dt_int
-        for i in range(6):
-            self._pos[i] += self._td_prev[i] * dt_int
+        self._pos = [p + v * dt_int for p, v in zip(self._pos, self._td_prev, strict=True)]
 
         # ---- drive step management
         step = s.step
@@ -507,7 +508,7 @@ class Controller:
             self._eta_good,
             rates=adaptive_step,
         )
-        state_ok = bool(res.inputs_valid.all())
+        state_ok = all(res.inputs_valid.tolist())  # a Python list: numpy's .all() costs more on six
         if not state_ok:
             faults.append("bad state input")
         input_fault = bool(faults)
@@ -519,9 +520,8 @@ class Controller:
         wheelie = [False] * 4
         if driving and self._cmd is not None:
             eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
-            for i in range(6):
-                if not cfail[i]:
-                    self._eta_good[i] = eta[i]
+            held = zip(eta, cfail, self._eta_good, strict=True)
+            self._eta_good = [good if failed else e for e, failed, good in held]  # a failed wheel holds
             if adaptive_step:
                 td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
                 kx, kz, kw = res.xdot, res.zdot, res.omega_z
@@ -537,7 +537,9 @@ class Controller:
             elif enabled:
                 self._wheelie.reset()
             xdot, zdot, wz = kx * f, kz * f, kw * f  # f < 1: the cap slowed all six
-            td = [max(-self.cap, min(self.cap, v)) for v in td]
+            # within the cap; conditionals cost a fifth of max/min calls (a NaN would go to +cap either way)
+            cap = self.cap
+            td = [-cap if v < -cap else (v if v <= cap else cap) for v in td]
             ack = self._ack
         else:
             algorithm = Algorithm.PLANAR if (not enabled or self._step_planar) else P.algorithm
@@ -550,8 +552,10 @@ class Controller:
         self._td_prev, self._xdot_prev, self._wz_prev = td, xdot, wz
         active = enabled and driving
 
-        pos = [self._pos[i] + td[i] * DT_NOMINAL for i in range(6)]
-        pos_out = pos if P.control_mode == ControlMode.POS else [_NAN] * 6
+        if P.control_mode == ControlMode.POS:
+            pos_out = [p + v * DT_NOMINAL for p, v in zip(self._pos, td, strict=True)]
+        else:
+            pos_out = [_NAN] * 6
         sr = _speed_ratio(td, ack) if driving else 0.0
         fault = "; ".join(faults)
         rec = self._record(
@@ -580,7 +584,7 @@ class Controller:
                 ack, cfail, rfail, xdot, zdot, wz, limiting, input_fault, beta, rho, steer, current,
                 pos):  # fmt: skip
         """The telemetry record in ``TELEMETRY_FIELDS`` order: values built in ``_BUILT`` order (per-wheel
-        values in trctl's wheel order), then one permutation (this runs at 8 Hz)."""
+        values in trctl's wheel order), written by name into a copy of the template."""
         P = self.params
         if P.telem_mode == TelemMode.WORLD:
             world, rover = _world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
@@ -600,9 +604,11 @@ class Controller:
         v += [
             st.radius if st is not None else _NAN, st.direction if st is not None else 0, xdot, zdot, wz,
             self.odometry, limiting, self._fault_timeout, input_fault, roll, pitch, yaw, beta, rho[0], rho[1],
-            *steer, *self._steer_cmd, *current, *pos, *_UNFILLED,
+            *steer, *self._steer_cmd, *current, *pos,
         ]  # fmt: skip
-        return dict(zip(TELEMETRY_FIELDS, _TO_FIELDS(v), strict=True))
+        rec = _TEMPLATE.copy()
+        rec.update(zip(_BUILT, v, strict=True))
+        return rec
 
     def _stopped(self, s: object, fault: str) -> ControllerOutput:
         """Zero rates and a complete record after an internal error."""
