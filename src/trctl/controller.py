@@ -398,20 +398,21 @@ class Controller:
         """Suspension rates: measured where finite, else the filtered backward difference."""
         tau, max_dt = self.params.rate_filter_tau, self.params.max_dt
         est, last, last_t = self._rate_est, self._ang_last, self._ang_t  # updated in place
+        isfinite = math.isfinite
         out = [0.0, 0.0, 0.0]
-        for j in range(3):
+        for j, lim in enumerate(self._angle_limits):
             a, m = angles[j], measured[j]
-            valid = math.isfinite(a) and abs(a) <= self._angle_limits[j]
-            measured_ok = math.isfinite(m)
+            valid = isfinite(a) and abs(a) <= lim
+            measured_ok = isfinite(m)
             if measured_ok:
                 est[j] = m
             elif valid and dt_ok:
                 t0 = last_t[j]
-                h = t - t0 if math.isfinite(t0) else _NAN
-                if math.isfinite(h) and 0.0 < h <= max_dt:
+                h = t - t0 if isfinite(t0) else _NAN
+                if isfinite(h) and 0.0 < h <= max_dt:
                     diff = (a - last[j]) / h
                     est[j] += (h / (tau + h)) * (diff - est[j])
-                elif gap or (math.isfinite(h) and h > max_dt):
+                elif gap or (isfinite(h) and h > max_dt):
                     est[j] = 0.0
             if valid and dt_ok:
                 last[j], last_t[j] = a, t
