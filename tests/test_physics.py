@@ -282,3 +282,82 @@ def test_other_campaign_groups_run_to_completion_with_sane_numbers():
     m = s["driving"]
     assert np.abs(s["wheel_rate"][m, 5]).max() < 0.01  # RR locked...
     assert s["normal"][m, 5].mean() > 100.0 and s["tangential"][m, 5].mean() > 50.0  # ...and dragged
+
+
+@pytest.mark.parametrize(
+    "name, params",
+    [("ramp", {}), ("ramp", {"ahead": -7.5}), ("bump", {}), ("bump", {"height": 0.3, "length": 3.0}),
+     ("step", {}), ("profile", {})],
+)  # fmt: skip
+def test_profile_terrains_are_built_as_boxes_whose_tops_follow_terrain_height_within_half_a_mm(name, params):
+    from trctl import terrain as T
+    from trctl.sim.physics import patches_from_terrain
+
+    terr = T.make(name, G, **params)
+    patches = patches_from_terrain(terr)
+    assert [q.kind for q in patches] == ["plane", "profile"]
+    prof = patches[1]
+    assert 0.0 < prof.max_error <= 5e-4
+    # the built MuJoCo ground, probed by vertical rays (rover moved away), against the terrain itself
+    p = Plant(G, patches=patches)
+    p.place()
+    p.data.qpos[0:3] = [0.0, 0.0, 200.0]
+    p._mj.mj_forward(p.model, p.data)
+    v = prof.heights
+    lo, hi = max(v[0, 0], terr.bounds[0]), min(v[-1, 0], terr.bounds[1])
+    rng = np.random.default_rng(0)
+    xs, ys = rng.uniform(lo, hi, 400), rng.uniform(-1.5, 1.5, 400)
+    ray = np.array([p.ground_height(a, b) for a, b in zip(xs, ys, strict=True)])
+    true = terr.height(xs, ys)
+    assert np.abs(ray - true).max() <= prof.max_error + 1e-6
+    assert np.ptp(true) > 0.05  # the probes did cross the feature
+
+
+def _short_run(name: str, scale: float = 1.0):
+    from trctl.sim.scenarios import run_scenario
+
+    r, p = run_scenario(name, length_scale=scale)
+    s = r.samples
+    arcs = [st for st in r.steps if st["kind"] == "arc"]
+    assert arcs and not any(st["timeout"] for st in arcs), name
+    assert all(st["travelled"] > 0.9 * abs(st["length"]) for st in arcs), (name, arcs)  # slip < 10 %
+    for k in ("resultant", "torque", "normal", "position"):
+        assert np.isfinite(s[k]).all(), (name, k)
+    assert not s["chassis_contact"].any(), name
+    return s
+
+
+@pytest.mark.parametrize("name", ["ramp-9", "ramp-9-backward"])
+def test_rigid_ramp_up_over_and_down_lifts_and_pitches_the_rover_as_the_9_deg_profile_does(name):
+    s = _short_run(name)
+    m = s["driving"]
+    rise = -s["position"][m, 2]  # z down: O's elevation
+    # 0.25 m ramp with a 1 m plateau, shorter than the wheelbase: O rises most of the way, then back
+    # down (the 6.5 m drive ends with the rear wheels still on the foot of the descent)
+    assert 0.15 < rise.max() < 0.26 and 0.0 < rise[-1] < 0.25 * rise.max()
+    pitch = np.degrees(s["pitch"][m])
+    assert 5.0 < pitch.max() < 9.5 and -9.5 < pitch.min() < -5.0  # never steeper than the ramp
+    # driving toward the ramp, the nose-up phase (climbing) comes before the nose-down one
+    up, down = np.argmax(pitch), np.argmin(pitch)
+    forward = name == "ramp-9"
+    assert (s["t"][m][up] < s["t"][m][down]) == forward
+    tq = np.abs(s["torque"][m]).sum(axis=1)
+    climbing = rise > 0.05
+    assert tq[climbing & (np.gradient(rise) > 0)].mean() > 1.5 * tq[rise < 0.005].mean()
+
+
+def test_speed_bump_and_sand_dune_are_crossed_by_every_wheel_and_the_rover_ends_level():
+    from trctl.sim.scenarios import get
+
+    for name, height in (("speed-bump", 0.1), ("sand-dune", 0.3)):
+        s = _short_run(name)
+        m = s["driving"]
+        rho = np.degrees(s["rho"][m])
+        # every bogie swings both ways as its middle wheel and its rear wheel each cross the hump
+        assert rho.max(axis=0).min() > 2.0 and rho.min(axis=0).max() < -2.0, name
+        rise = -s["position"][m, 2]
+        assert 0.3 * height < rise.max() < height + 0.01, name
+        assert abs(rise[-1]) < 0.01 and abs(np.degrees(s["pitch"][m][-1])) < 0.5, name
+        # the rover does not turn: the hump is symmetric left/right
+        assert abs(np.degrees(s["yaw"][m][-1])) < 1.0, name
+        assert get(name).terrain[1]["height"] == height

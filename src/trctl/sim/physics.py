@@ -236,7 +236,12 @@ class SurfacePatch:
 
 
 def patches_from_terrain(
-    terrain: Any, *, resolution: float = 0.02, tolerance: float = 5e-4, soft_below: float = 0.7
+    terrain: Any,
+    *,
+    resolution: float = 0.02,
+    tolerance: float = 5e-4,
+    soft_below: float = 0.7,
+    profile_boxes: bool = True,
 ) -> list[SurfacePatch]:
     """MuJoCo ground for a ``trctl.terrain.Terrain`` (conventions §10).
 
@@ -246,7 +251,8 @@ def patches_from_terrain(
     stretch where ``p`` changes, extended flat on whichever side lies above the plane; its measured error
     is ``SurfacePatch.max_error``. Other bases (a strip under one wheel track, a base with smooth rocks)
     become a height field at ``resolution`` m over the terrain's bounds, with a plane 0.5 m below its
-    lowest point around it.
+    lowest point around it; so do profile terrains with ``profile_boxes=False`` (the previous model,
+    kept as the benchmark's baseline).
 
     Why boxes and not a height field where the shape allows: MuJoCo collides a wheel cylinder with a
     height field prism by prism (general convex collision with each of the ~1000 prisms under a wheel
@@ -276,7 +282,7 @@ def patches_from_terrain(
         gx, gy = (float(np.asarray(v)) for v in base.gradient(np.array(0.0), np.array(0.0)))
         out.append(SurfacePatch("plane", friction=mu, centre=(0.0, 0.0, h0), gradient=(gx, gy), soft=soft,
                                 label=sand))  # fmt: skip
-    elif isinstance(base, (T.Strip, T.Profile)) and base.y_invariant and not smooth:
+    elif profile_boxes and isinstance(base, (T.Strip, T.Profile)) and base.y_invariant and not smooth:
         verts, err, floor = _profile_polyline(base, (x0, x1), tolerance)
         out.append(SurfacePatch("plane", friction=mu, centre=(0.0, 0.0, floor), soft=soft, label=sand))
         # the strip is unbounded in y: the boxes reach well beyond the region of interest
