@@ -198,6 +198,27 @@ def test_trctl_disabled_and_forced_planar_are_flagged():
     assert on.telemetry["f_trctl_algorithm"] == 0 and on.telemetry["f_trctl_speed_ratio"] < 1.0
 
 
+def test_idle_cycles_are_inactive_at_zero_rates_and_record_the_algorithm_in_force():
+    """No step: the configured algorithm (PLANAR when forced or TRCTL is off); a done step keeps its
+    own (a turn in place is PLANAR) until the step is withdrawn; a rejected step drives nothing."""
+    turn = DriveStep.turn_in_place(math.radians(2), 1)
+    c = Controller(CUR)
+    outs = drive(c, None, 3) + drive(c, turn, 40, t0=1.0) + drive(c, None, 3, t0=7.0)
+    idle = [o for o in outs if not o.driving]
+    assert len(idle) > 6 and all(not o.active and not o.theta_dot.any() for o in idle)
+    assert all(not o.telemetry["f_trctl_active"] and o.telemetry["f_trctl_speed_ratio"] == 0 for o in idle)
+    algs = [o.telemetry["f_trctl_algorithm"] for o in outs]
+    assert algs[:3] == [int(Algorithm.ADAPTIVE)] * 3
+    assert outs[42].step_done and set(algs[3:43]) == {int(Algorithm.PLANAR)}  # the turn, done or not
+    assert algs[43:] == [int(Algorithm.ADAPTIVE)] * 3  # withdrawn: the configured algorithm again
+    drive(c, turn, 2, t0=8.0)
+    bad = drive(c, DriveStep.with_radius(CUR.Y_om, 1.0, 2), 2, t0=9.0)[-1]  # ICR on a middle wheel
+    assert bad.input_fault and not bad.driving and bad.algorithm == Algorithm.ADAPTIVE
+    for params in (ControllerParams(algorithm="planar"), ControllerParams(trctl_enabled=False)):
+        o = drive(Controller(CUR, params), None, 1)[0]
+        assert o.algorithm == Algorithm.PLANAR and not o.active
+
+
 def test_failed_contact_angle_holds_last_good_value_and_sample_goes_planar():
     step = DriveStep.arc(1.0, 0.0)
     kw = climbing_kw(CUR, step)

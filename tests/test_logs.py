@@ -304,6 +304,37 @@ def test_summary_of_synthetic_run_gives_known_counts_durations_and_distances():
     assert s["mbit_per_m"] == pytest.approx(logs.compressed_size(_synthetic_run()) * 8e-6 / dist)
 
 
+def test_summary_counts_algorithm_only_over_active_samples_and_says_so():
+    cols = _synthetic_run()
+    cols["f_trctl_active"][:50] = False  # idle: the record still carries the configured ADAPTIVE
+    cols["f_trctl_active"][390:] = False
+    s = summarize(cols)
+    assert s["algorithm_samples"] == {"ADAPTIVE": 250, "PLANAR": 90}
+    assert sum(s["algorithm_samples"].values()) == s["trctl_active_samples"] == 340
+    assert s["algorithm_samples_over"] == "f_trctl_active samples"
+    del cols["f_trctl_active"]
+    s = summarize(cols)
+    assert s["algorithm_samples"] == {"ADAPTIVE": 300, "PLANAR": 100}
+    assert s["algorithm_samples_over"].startswith("all samples")
+
+
+def test_summary_of_a_controller_run_with_idle_cycles_counts_no_idle_sample_as_adaptive():
+    from trctl import RoverGeometry
+    from trctl.controller import Controller, ControllerSample, DriveStep
+
+    g = RoverGeometry.preset("curiosity")
+    c = Controller(g)
+    step = DriveStep.arc(0.2, 0.0, step_id=1)
+    plan = [None] * 20 + [step] * 70 + [None] * 20  # idle, 0.2 m at 4 cm/s (41 cycles), done, idle
+    recs = [c.step(ControllerSample(time=k * 0.125, step=st_)).telemetry for k, st_ in enumerate(plan)]
+    cols = tl.records_to_columns(recs)
+    active = int(cols["f_trctl_active"].sum())
+    assert 0 < active < 70 and (cols["f_trctl_algorithm"] == tl.ALGORITHM_ADAPTIVE).sum() == len(plan)
+    s = summarize(cols)
+    assert s["trctl_active_samples"] == active
+    assert s["algorithm_samples"] == {"ADAPTIVE": active, "PLANAR": 0}
+
+
 def test_summary_of_a_partial_table_reports_missing_figures_as_none():
     s = summarize({"time": np.arange(5) / 8.0})
     assert s["distance_m"] is None and s["mean_speed_ratio"] is None and s["wheelies"] is None

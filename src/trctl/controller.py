@@ -12,6 +12,10 @@ reports with the angles.
 Modes and fallbacks, each flagged in the telemetry record (``docs/user-guide.md`` §3):
 
 - TRCTL disabled (``trctl_enabled = false``): planar rates, ``f_trctl_active`` false.
+- Idle cycles (no step, or the step done or timed out) command zero rates with ``f_trctl_active`` false;
+  ``f_trctl_algorithm`` keeps the algorithm in force (the step's while it is still commanded, else the
+  configured one), so counts of ADAPTIVE/PLANAR samples must be taken over active samples (as
+  ``trctl info`` and ``trctl.telemetry.mean_speed_ratio`` do).
 - ``f_trctl_algorithm`` PLANAR for the whole step when forced by ``algorithm = "planar"``, for a turn in
   place, an arc shorter than ``min_arc_length`` (10 cm, Sec. 6), or an ICR closer than
   ``icr_middle_threshold`` (0.5 m, Sec. 3) to a middle wheel's vertical axis; PLANAR for one sample when
@@ -37,7 +41,7 @@ backward difference of the angle, low-passed with a first-order filter ``est += 
 as given when finite.
 
 Speed: ``benchmarks/bench_controller.py`` measures ``step`` beside the bare one-sample core call; the
-speed ratio uses ``_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 4 us against
+speed ratio uses ``_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 3 us against
 40 us on a (1, 6) array), proven equal in the tests.
 """
 
@@ -389,6 +393,7 @@ class Controller:
         except (ValueError, TypeError) as e:
             self._step = step if isinstance(step, DriveStep) else None
             self._step_reject = f"command rejected: {e}"
+            self._step_planar = ""  # nothing of a rejected step is in force
             self._cmd = None
             self._steer_cmd, self._ack = [0.0] * 6, [0.0] * 6
             self._timeout = math.inf
@@ -474,7 +479,7 @@ class Controller:
                 self._cmd = None
                 self._timeout = math.inf
                 self._ack = [0.0] * 6
-                self._step_reject = ""
+                self._step_reject = self._step_planar = ""  # idle: the configured algorithm is in force
                 self._done = self._fault_timeout = False
         elif step is not self._step and step != self._step:
             r = self._new_step(step)
@@ -542,7 +547,8 @@ class Controller:
             cap = self.cap
             td = [-cap if v < -cap else (v if v <= cap else cap) for v in td]
             ack = self._ack
-        else:
+        else:  # not driving: the algorithm in force (the step's while it is still commanded, done or
+            # timed out; with no step the configured one); f_trctl_active false marks the sample idle
             algorithm = Algorithm.PLANAR if (not enabled or self._step_planar) else P.algorithm
             td = [0.0] * 6
             xdot = zdot = wz = 0.0

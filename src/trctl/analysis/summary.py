@@ -6,6 +6,10 @@ Figures and the paper's flight values they compare with (Curiosity, sols 1678-21
 
 - mean speed ratio (``telemetry.mean_speed_ratio``), unclipped and clipped to [0, 1] like Table 1's
   field (paper 0.899, an average of that field);
+- ADAPTIVE / PLANAR samples: ``f_trctl_algorithm`` counted over the samples where TRCTL commands the
+  wheels (``f_trctl_active``; all samples only when that column is missing, and the summary says so).
+  An idle cycle (no step, step done or timed out) or one with TRCTL disabled records the algorithm in
+  force but commands nothing, so it counts under neither;
 - wheelie detections per wheel: rising edges of ``f_wheelie_*``; a detection lasts from its rising
   sample to the first sample without it (to one sample period past the last sample if it is still on);
   mean distance between detections = distance driven / detections (paper 2.7 s and 4.6 m);
@@ -107,14 +111,17 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
         out["mean_speed_ratio_clipped"] = None
 
     out["trctl_active_samples"] = _count(columns, "f_trctl_active")
+    out["algorithm_samples"] = out["algorithm_samples_over"] = None
     if "f_trctl_algorithm" in columns:
         alg = np.asarray(columns["f_trctl_algorithm"])
+        out["algorithm_samples_over"] = "all samples (no f_trctl_active column)"
+        if "f_trctl_active" in columns:  # an idle sample carries the configured algorithm: not counted
+            alg = alg[np.asarray(columns["f_trctl_active"], dtype=bool)]
+            out["algorithm_samples_over"] = "f_trctl_active samples"
         out["algorithm_samples"] = {
             "ADAPTIVE": int(np.count_nonzero(alg == ALGORITHM_ADAPTIVE)),
             "PLANAR": int(np.count_nonzero(alg == ALGORITHM_PLANAR)),
         }
-    else:
-        out["algorithm_samples"] = None
 
     for key, prefix in (("contact_fail_samples", "f_contact_fail"), ("rate_fail_samples", "f_rate_fail")):
         cols = wheel_fields(prefix)
@@ -184,7 +191,12 @@ def format_summary(s: Mapping[str, Any]) -> str:
     ]
     alg = s["algorithm_samples"]
     rows.append(
-        ("algorithm", "n/a" if alg is None else f"ADAPTIVE {alg['ADAPTIVE']}, PLANAR {alg['PLANAR']}")
+        (
+            "algorithm",
+            "n/a"
+            if alg is None
+            else f"ADAPTIVE {alg['ADAPTIVE']}, PLANAR {alg['PLANAR']}  [over {s['algorithm_samples_over']}]",
+        )
     )
     rows.append(("contact fail", _per_wheel(s["contact_fail_samples"])))
     rows.append(("rate fail", _per_wheel(s["rate_fail_samples"])))
