@@ -12,15 +12,24 @@ record). Then the per-cycle cost of ``trctl.telemetry.speed_ratio`` on a
 (1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
 through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
 project machine. The load average is printed: the figures mean little on a busy machine.
+
+``--baseline REV`` also times the controller of git revision REV (``src/trctl/controller.py`` at REV,
+run on today's core) beside today's, alternating which goes first sample by sample, and prints the
+median and p99 of both and their ratio: a before/after of the shell measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
+import subprocess
+import sys
 import tempfile
 import time
+from dataclasses import fields, replace
+from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -91,6 +100,57 @@ def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> 
     return tuple(lat * 1e6)
 
 
+def baseline_module(rev: str):
+    """``trctl/controller.py`` as of git revision ``rev``, imported as a module of the ``trctl`` package
+    (its relative imports resolve against today's core)."""
+    root = Path(__file__).resolve().parents[1]
+    git = ["git", "show", f"{rev}:src/trctl/controller.py"]
+    src = subprocess.run(git, cwd=root, capture_output=True, text=True, check=True).stdout
+    fd, path = tempfile.mkstemp(suffix="_controller.py")
+    with os.fdopen(fd, "w") as f:
+        f.write(src)
+    name = "trctl._baseline_controller"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)  # type: ignore[union-attr]
+    os.unlink(path)
+    return mod
+
+
+def against_baseline(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:
+    """(2, n) latencies, us: today's ``Controller.step`` and the baseline's on the same samples (the
+    baseline's own DriveStep and ControllerSample classes), which one runs first alternating."""
+    bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
+    bss = [base.ControllerSample(**{f.name: getattr(s, f.name) for f in fields(s)}) for s in ss]
+    bss = [replace(b, step=bstep) for b in bss]
+    new, old = Controller(g), base.Controller(g)
+    for s, b in zip(ss[:50], bss[:50], strict=True):
+        new.step(s)
+        old.step(b)
+    new.reset()
+    old.reset()
+    lat = np.empty((2, len(ss)))
+    clock = time.perf_counter
+    for i, (s, b) in enumerate(zip(ss, bss, strict=True)):
+        if i % 2:
+            t0 = clock()
+            new.step(s)
+            t1 = clock()
+            old.step(b)
+            t2 = clock()
+            lat[:, i] = t1 - t0, t2 - t1
+        else:
+            t0 = clock()
+            old.step(b)
+            t1 = clock()
+            new.step(s)
+            t2 = clock()
+            lat[:, i] = t2 - t1, t1 - t0
+    assert new.internal_errors == old.internal_errors == 0
+    return lat * 1e6
+
+
 def core_states(g: RoverGeometry, ss: list[ControllerSample]) -> list[RoverState]:
     """The one-sample states the controller hands the core, rebuilt from its telemetry (the suspension
     rates are its filtered estimates; ROVER telemetry mode records the body rates)."""
@@ -129,6 +189,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=4000, help="cycles per scenario")
     ap.add_argument("--replay-n", type=int, default=20000, help="samples in the replay log")
     ap.add_argument("--rover", default="curiosity")
+    ap.add_argument("--baseline", metavar="REV", help="also time the controller of git revision REV")
     args = ap.parse_args()
     g = RoverGeometry.preset(args.rover)
     la = ", ".join(f"{x:.2f}" for x in os.getloadavg())
@@ -144,6 +205,15 @@ def main() -> None:
         floor = "ok" if mc <= FLOOR_US else "MISSED"
         print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
               f"{ps:6.1f}  shell's own {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
+    if args.baseline:
+        base = baseline_module(args.baseline)
+        print(f"Controller.step, today's against {args.baseline}'s, alternated; median / p99, us")
+        for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
+            step, ss = samples(g, scen, args.n)
+            ln, lo = against_baseline(g, base, step, ss)
+            (mn, pn), (mo, po) = ((float(np.median(a)), float(np.percentile(a, 99))) for a in (ln, lo))
+            print(f"[{scen}] today {mn:6.1f} / {pn:6.1f} | {args.baseline} {mo:6.1f} / {po:6.1f}  "
+                  f"ratio of medians {mn / mo:.2f}")  # fmt: skip
     speed_ratio_cost(g)
     cols = synthetic_sensor_log(g, n=args.replay_n, seed=0)
     replay(synthetic_sensor_log(g, n=100), g)  # warm-up
