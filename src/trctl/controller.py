@@ -75,6 +75,8 @@ __all__ = [
 DT_NOMINAL = 0.125
 _NAN = math.nan
 _REV = [int(i) for i in REVERSED_WHEELS]
+_NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
+_NAN6_ARRAY = np.full(6, _NAN)
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -561,8 +563,9 @@ class Controller:
 
         if P.control_mode == ControlMode.POS:
             pos_out = [p + v * DT_NOMINAL for p, v in zip(self._pos, td, strict=True)]
+            pos_arr = np.array(pos_out)
         else:
-            pos_out = [_NAN] * 6
+            pos_out, pos_arr = _NAN6, _NAN6_ARRAY.copy()  # a copy: faster than np.array of a list
         sr = _speed_ratio(td, ack) if driving else 0.0
         fault = "; ".join(faults)
         rec = self._record(
@@ -570,7 +573,7 @@ class Controller:
             cfail, rfail, xdot, zdot, wz, limiting, input_fault, beta, rho, steer, current, pos_out,
         )  # fmt: skip
         return ControllerOutput(
-            theta_dot=np.array(td), steer_cmd=np.array(self._steer_cmd), wheel_pos_cmd=np.array(pos_out),
+            theta_dot=np.array(td), steer_cmd=np.array(self._steer_cmd), wheel_pos_cmd=pos_arr,
             algorithm=algorithm, control_mode=P.control_mode, active=active, driving=driving,
             step_done=self._done, fault_timeout=self._fault_timeout, input_fault=input_fault, fault=fault,
             telemetry=rec,
@@ -601,7 +604,7 @@ class Controller:
         st = self._step
         v = [
             t, st.step_id if st is not None else -1, active, int(algorithm), int(P.control_mode),
-            int(P.telem_mode), min(1.0, max(0.0, sr)),  # Table 1: clipped to [0, 1]
+            int(P.telem_mode), 1.0 if sr >= 1.0 else (sr if sr > 0.0 else 0.0),  # Table 1: within [0, 1]
             rates[0], rates[1], rates[2], *wheelie, *world, *rover, *eta, *td,
         ]  # fmt: skip
         v += [x * cm for x in td]
