@@ -203,3 +203,12 @@ def test_bad_files_and_names_raise_clear_errors(tmp_path):
         T.make("dome", wheel="XX")
     with pytest.raises(ValueError, match="unknown parameter"):
         T.make("bump", colour=3)
+
+
+@pytest.mark.parametrize("name", ["ramp", "bump", "step"])
+@pytest.mark.parametrize("ahead", [-7.5, -1.0, 0.5])
+def test_strip_bounds_cover_the_feature_ahead_or_behind(name, ahead):
+    """Backward drives place the strip behind the rover: the region of interest must still hold it."""
+    t = T.make(name, ahead=ahead)
+    x0, x1 = t.start, t.start + (t.rise / math.tan(t.angle) * 2 + t.top if name == "ramp" else t.length)
+    assert t.bounds[0] < x0 and t.bounds[1] > x1

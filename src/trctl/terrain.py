@@ -775,8 +775,12 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
     bounds = p.pop("bounds", None)
     front_x = float(g.user_wheel_positions[:, 0].max())
 
-    def done(t_kw: dict[str, Any], cls: type[Terrain], length: float) -> Terrain:
+    def done(
+        t_kw: dict[str, Any], cls: type[Terrain], length: float, cover: tuple[float, float] | None = None
+    ) -> Terrain:
         b = _rover_box(g, length) if bounds is None else tuple(bounds)
+        if bounds is None and cover is not None:  # the feature must lie inside, ahead or behind
+            b = (min(b[0], cover[0] - 1.0), max(b[1], cover[1] + 1.0), b[2], b[3])
         if p:
             raise ValueError(f"terrain {key}: unknown parameter(s) {sorted(p)}")
         return cls(**t_kw, **common, bounds=b)
@@ -815,7 +819,7 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
             kw["width"] = p.pop("width", 0.6)
             if "edge" in p:
                 kw["edge"] = p.pop("edge")
-        return done(kw, Strip, ahead + span + 3.0)
+        return done(kw, Strip, ahead + span + 3.0, cover=(kw["start"], kw["start"] + span))
     if key == "profile":
         pts = p.pop(
             "points", [(front_x + 1.0 + 0.1 * k, 0.1 * math.sin(math.pi * k / 10) ** 2) for k in range(11)]
