@@ -50,6 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -121,13 +122,14 @@ class DriveStep:
     def is_turn_in_place(self) -> bool:
         return self.length == 0.0
 
-    @property
+    # cached (the instance is frozen): the telemetry record reads radius and direction every cycle
+    @cached_property
     def radius(self) -> float:
         if self.is_turn_in_place:
             return 0.0
         return math.inf if self.delta_heading == 0.0 else self.length / self.delta_heading
 
-    @property
+    @cached_property
     def direction(self) -> int:
         v = self.delta_heading if self.is_turn_in_place else self.length
         return 1 if v > 0 else -1
@@ -225,8 +227,8 @@ def _speed_ratio(td: list[float], ref: list[float]) -> float:
     dropped (a zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.telemetry.speed_ratio`` (same tie and zero rules; checked in tests)."""
     slowness, ratios = [], []
-    for x, y in zip(td, ref, strict=True):
-        a, b = abs(x), abs(y)
+    for i in range(6):  # indexing six items is cheaper than zip(..., strict=True)
+        a, b = abs(td[i]), abs(ref[i])
         if b == 0.0:
             slowness.append(-1.0)
             ratios.append(1.0 if a == 0.0 else math.inf)
@@ -471,7 +473,9 @@ class Controller:
         self.odometry += ds
         self._step_odo += ds
         self._step_heading += abs(self._wz_prev) * dt_int
-        self._pos = [p + v * dt_int for p, v in zip(self._pos, self._td_prev, strict=True)]
+        pos_mode = P.control_mode == ControlMode.POS
+        if pos_mode:  # only POS mode has wheel position targets (RATE mode reports NaN)
+            self._pos = [self._pos[i] + self._td_prev[i] * dt_int for i in range(6)]
 
         # ---- drive step management
         step = s.step
@@ -528,8 +532,8 @@ class Controller:
         wheelie = [False] * 4
         if driving and self._cmd is not None:
             eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
-            held = zip(eta, cfail, self._eta_good, strict=True)
-            self._eta_good = [good if failed else e for e, failed, good in held]  # a failed wheel holds
+            good = self._eta_good
+            self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]  # a failed wheel holds
             if adaptive_step:
                 td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
                 kx, kz, kw = res.xdot, res.zdot, res.omega_z
@@ -561,8 +565,8 @@ class Controller:
         self._td_prev, self._xdot_prev, self._wz_prev = td, xdot, wz
         active = enabled and driving
 
-        if P.control_mode == ControlMode.POS:
-            pos_out = [p + v * DT_NOMINAL for p, v in zip(self._pos, td, strict=True)]
+        if pos_mode:
+            pos_out = [self._pos[i] + td[i] * DT_NOMINAL for i in range(6)]
             pos_arr = np.array(pos_out)
         else:
             pos_out, pos_arr = _NAN6, _NAN6_ARRAY.copy()  # a copy: faster than np.array of a list
