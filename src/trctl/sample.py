@@ -57,6 +57,8 @@ class SampleSolver:
         self._fb = np.zeros((1, 6))
         self._v = np.zeros((1, 3))
         self._no_fail = np.zeros(6, dtype=bool)
+        self._cmd: DriveCommand | None = None  # the command the per-command constants below are for
+        self._per_cmd: tuple = ()
         if _kernel.AVAILABLE:
             self._L, self._lim = _kernel.link_table(geom)
 
@@ -91,18 +93,15 @@ class SampleSolver:
         rd[0] = rho_dot
         p[0] = psi
         fb[0] = fallback
-        ci = _frame.cmd_in(g, cmd) if cmd is not None else None
         if g.reversed:
             o, b, bd, r, rd, p = _frame.arrays_in(g, o, b, bd, r, rd, p)
             fb = _frame.wheels_in(g, fb, odd=True)
-        cap = g.theta_dot_max if cmd is None else cmd.cap(g.theta_dot_max)
-        self._v[0, 0] = 0.0 if ci is None else _planar_internal(g, ci).xdot
+        ci, pl, sense, cap = self._constants(cmd)
         eta, cfail, valid = _kernel.contact_kernel(
             o, b, bd, r, rd, p, self._v, fb, MIN_SPEED_FRACTION * g.R_w * cap, self._L, self._lim
         )
         if ci is None:
             return self._idle(fallback, _frame.wheels_out(g, valid[0], odd=False))
-        pl = _planar_internal(g, ci)
         if not rates or ci.is_turn_in_place:
             k = int(np.argmax(np.abs(pl.theta_dot)))
             return self._out(eta[0], cfail[0], valid[0], pl.theta_dot, pl.xdot, 0.0, pl.omega_z, k,
@@ -110,10 +109,26 @@ class SampleSolver:
         td, xd, zd, wz, k, rf, fbk, sc = _kernel.rates_kernel(
             o, b, bd, r, rd, p, eta, self._L, self._lim, g.R_w, cap, ci.is_straight,
             0.0 if ci.is_straight else ci.radius, float(ci.direction),
-            _rolling_sense(g, ci), pl.theta_dot, pl.xdot, pl.omega_z,
+            sense, pl.theta_dot, pl.xdot, pl.omega_z,
         )  # fmt: skip
         return self._out(eta[0], cfail[0], valid[0], td[0], float(xd[0]), float(zd[0]), float(wz[0]),
                          int(k[0]), rf[0], bool(fbk[0]), bool(sc[0]))  # fmt: skip
+
+    def _constants(self, cmd: DriveCommand | None) -> tuple:
+        """Internal command, planar rates, rolling sense and cap of ``cmd``, kept while it stays the
+        same (the loop asks for one command for many cycles; hashing it each cycle costs)."""
+        if cmd is not self._cmd or not self._per_cmd:
+            g = self.geom
+            if cmd is None:
+                self._per_cmd = (None, None, None, g.theta_dot_max)
+                self._v[0, 0] = 0.0
+            else:
+                ci = _frame.cmd_in(g, cmd)
+                pl = _planar_internal(g, ci)
+                self._per_cmd = (ci, pl, _rolling_sense(g, ci), cmd.cap(g.theta_dot_max))
+                self._v[0, 0] = pl.xdot  # the flat-ground velocity of O (eqs 10-12)
+            self._cmd = cmd
+        return self._per_cmd
 
     def _out(self, eta, cfail, valid, td, xd, zd, wz, k, rfail, fallback, scaled) -> SampleResult:
         g = self.geom
