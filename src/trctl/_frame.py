@@ -61,3 +61,19 @@ def scalar_x(geom: RoverGeometry, x: np.ndarray | float) -> np.ndarray | float:
 
 def wheel_index_out(geom: RoverGeometry, k: np.ndarray) -> np.ndarray:
     return REVERSED_WHEELS[k] if geom.reversed else k
+
+
+_REV_LIST = [int(i) for i in REVERSED_WHEELS]
+
+
+def pair_in(geom: RoverGeometry, lr: tuple[float, float]) -> tuple[float, float]:
+    """A (left, right) bogie quantity (rho, rho_dot) as plain floats; its own inverse."""
+    return lr if not geom.reversed else (-lr[1], -lr[0])
+
+
+def wheel_list(geom: RoverGeometry, seq, *, odd: bool) -> list:
+    """A per-wheel sequence as a plain list (the 8 Hz loop's lists); its own inverse."""
+    if not geom.reversed:
+        return list(seq)
+    r = [seq[j] for j in _REV_LIST]
+    return [-x for x in r] if odd else r

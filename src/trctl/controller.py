@@ -54,8 +54,9 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _frame
 from .ackermann import check_steering, planar_rates
-from .geometry import REVERSED_WHEELS, RoverGeometry
+from .geometry import RoverGeometry
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode
 from .sample import SampleSolver
 from .state import DriveCommand
@@ -75,7 +76,6 @@ __all__ = [
 #: Nominal control period (8 Hz, Sec. 4.1); POS targets look one period ahead.
 DT_NOMINAL = 0.125
 _NAN = math.nan
-_REV = [int(i) for i in REVERSED_WHEELS]
 _NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
 _NAN6_ARRAY = np.full(6, _NAN)
 
@@ -585,14 +585,15 @@ class Controller:
 
     def _suppress(self, rho, rho_dot, current, td):
         """Wheelie suppression in the internal frame (``trctl.wheelie``); flags back as lm, lr, rm, rr."""
-        if not self.geom.reversed:
+        g = self.geom
+        if not g.reversed:
             return self._wheelie.update(rho, rho_dot, current, td, self.cap)
-        R = _REV
-        rho_i = (-rho[1], -rho[0])
-        rd_i = (-rho_dot[1], -rho_dot[0])
-        td2, fl, f = self._wheelie.update(rho_i, rd_i, [current[j] for j in R], [-td[j] for j in R], self.cap)
-        # internal right bogie is the user's left (conventions §9)
-        return [-td2[j] for j in R], [fl[2], fl[3], fl[0], fl[1]], f
+        td2, fl, f = self._wheelie.update(
+            _frame.pair_in(g, rho), _frame.pair_in(g, rho_dot), _frame.wheel_list(g, current, odd=False),
+            _frame.wheel_list(g, td, odd=True), self.cap,
+        )  # fmt: skip
+        # the internal right bogie is the user's left (conventions §9): flags (lm, lr, rm, rr) swap sides
+        return _frame.wheel_list(g, td2, odd=True), [fl[2], fl[3], fl[0], fl[1]], f
 
     def _record(self, t, s, active, algorithm, sr, rates, wheelie, omega, roll, pitch, yaw, eta, td,
                 ack, cfail, rfail, xdot, zdot, wz, limiting, input_fault, beta, rho, steer, current,
