@@ -117,8 +117,21 @@ def test_truncated_garbage_and_empty_files_raise_logerror(tmp_path, ext):
     _damage_and_expect_logerror(p, raw[:-1])
     _damage_and_expect_logerror(p, b"")
     _damage_and_expect_logerror(p, np.random.default_rng(1).bytes(4000))
-    _damage_and_expect_logerror(p, b"time,step_id\n0.0,1\n")
     assert issubclass(logs.LogError, ValueError)
+
+
+def test_plain_csv_from_elsewhere_reads_as_float_and_bool_columns(tmp_path):
+    """A rover's own CSV log (no trctl header lines) is read: floats, true/false as bool, empty = NaN."""
+    p = tmp_path / "sensors.csv"
+    p.write_text("time, beta ,ok\n0.0,0.01,true\n0.125,,False\n")
+    t = logs.read_table(p)
+    assert list(t.columns) == ["time", "beta", "ok"] and t.metadata == {}
+    np.testing.assert_array_equal(t.columns["time"], [0.0, 0.125])
+    assert t.columns["beta"].dtype == np.float64 and np.isnan(t.columns["beta"][1])
+    np.testing.assert_array_equal(t.columns["ok"], [True, False])
+    assert "line 3" in _damage_and_expect_logerror(p, b"time,beta\n0.0,0.1\n0.125\n")
+    assert "column beta" in _damage_and_expect_logerror(p, b"time,beta\n0.0,abc\n")
+    assert "duplicate" in _damage_and_expect_logerror(p, b"time,time\n0.0,1\n")
 
 
 def test_csv_cut_at_a_line_boundary_is_caught_by_the_row_count(tmp_path):

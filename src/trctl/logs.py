@@ -21,7 +21,9 @@ metadata and a topic name:
   Floats are written at repr precision (``nan``, ``inf``, ``-inf`` as Python spells them), bools as
   0/1; the ``dtypes`` line says which columns are bools and ints. Generic readers skip the six
   header lines (``numpy.loadtxt(p, delimiter=",", skiprows=6)``). The ``rows`` line lets a truncated
-  file be told from a short one.
+  file be told from a short one. A CSV file *without* these header lines (a log written elsewhere)
+  is read as plain CSV: one header row of column names, true/false columns as bool, every other
+  column float64 (an empty cell is NaN); a ragged or non-numeric row is an error.
 - ``.mcap``: one JSON message per row on one channel (``topic``) with a JSON Schema (``jsonschema``
   encoding) naming each field's type ("boolean", "integer", or ["number", "string"] for floats),
   unit and description; ``log_time`` is the ``time`` column in ns (8 Hz from 0 without one; a
@@ -223,7 +225,7 @@ def _read_csv(path: Path) -> Table:
         raise LogError(f"{path}: not a text CSV file ({_one_line(e)})") from None
     lines = text.split("\n")
     if not lines or lines[0] != _CSV_MAGIC:
-        raise LogError(f"{path}: not a trctl CSV log (first line is not {_CSV_MAGIC!r})")
+        return _read_plain_csv(path, text)
     if len(lines) < 7 or lines[-1] != "":
         raise LogError(f"{path}: truncated CSV (the file does not end with a complete line)")
     keys = ("topic", "rows", "dtypes", "metadata")
@@ -275,6 +277,36 @@ def _read_csv(path: Path) -> Table:
             raise LogError(f"{path}: column {name}: bad {_DTYPE_NAME[dt]} value ({_one_line(e)})") from None
         cols[name] = a
     return Table(cols, metadata, topic)
+
+
+def _read_plain_csv(path: Path, text: str) -> Table:
+    """A CSV file from elsewhere (a rover's own sensor log): a header row of column names, then rows;
+    a column of true/false is bool, any other is float64 (an empty cell is NaN). No metadata; the
+    row count cannot be checked, but a ragged or non-numeric row is an error."""
+    rows = list(csv.reader(io.StringIO(text)))
+    while rows and not rows[-1]:
+        rows.pop()
+    if not rows or not any(c.strip() for c in rows[0]):
+        raise LogError(f"{path}: empty CSV file (no header row)")
+    names = [c.strip() for c in rows[0]]
+    if len(set(names)) != len(names) or not all(names):
+        raise LogError(f"{path}: CSV header has empty or duplicate column names")
+    body = rows[1:]
+    for i, row in enumerate(body):
+        if len(row) != len(names):
+            raise LogError(f"{path}: line {i + 2}: {len(row)} fields, expected {len(names)} (truncated?)")
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(names):
+        vals = [row[j].strip() for row in body]
+        low = {v.lower() for v in vals}
+        if vals and low <= {"true", "false"}:
+            cols[name] = np.array([v.lower() == "true" for v in vals], dtype=np.bool_)
+            continue
+        try:
+            cols[name] = np.array([float(v) if v else math.nan for v in vals], dtype=np.float64)
+        except ValueError as e:
+            raise LogError(f"{path}: column {name}: not a number ({_one_line(e)})") from None
+    return Table(cols, {}, "telemetry")
 
 
 # ---------------------------------------------------------------------------------------- MCAP
