@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -42,3 +44,26 @@ def test_slip_is_one_minus_distance_over_wheel_path():
     r.samples["wheel_rate"][:] = 0.04 / 0.25 / 0.9  # wheels turn 1/0.9 as far as the rover goes
     c = compare_runs([r], [r], "synthetic", 0.25)
     assert np.allclose(c.slip_on, 0.1, atol=1e-6)
+
+
+def test_telemetry_volume_per_metre_is_reported_off_and_on():
+    """Paper Table 2's Mbit/m: the compressed 8 Hz records over the distance driven, TRCTL off vs on."""
+    from trctl.analysis.summary import summarize
+    from trctl.telemetry import empty_columns
+
+    def with_tlm(r: DriveResult, n: int, noisy: bool) -> DriveResult:
+        cols = empty_columns(n)
+        cols["time"] = np.arange(n) * 0.125
+        cols["odometry"] = np.linspace(0.0, 1.0, n)
+        if noisy:  # TRCTL's rates change every cycle; the planar ones are constant
+            cols["f_theta_dot_cmd_lf"] = np.random.default_rng(0).normal(0.16, 0.01, n)
+        return dataclasses.replace(r, telemetry=cols)
+
+    off = with_tlm(_result(np.full(6, 100.0), np.full(6, 10.0)), 400, False)
+    on = with_tlm(_result(np.full(6, 100.0), np.full(6, 10.0)), 400, True)
+    c = compare_runs([off], [on], "synthetic", 0.25)
+    assert c.telemetry_mbit_per_m_off == pytest.approx(summarize(off.telemetry)["mbit_per_m"])
+    assert c.telemetry_mbit_per_m_on > c.telemetry_mbit_per_m_off
+    assert "Mbit/m" in format_table(c)
+    assert np.isnan(compare_runs([_result(np.full(6, 1.0), np.full(6, 1.0))], [on], "s", 0.25)
+                    .telemetry_mbit_per_m_off)  # fmt: skip

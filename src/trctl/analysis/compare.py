@@ -66,6 +66,8 @@ class Comparison:
     wheelies_off: dict[str, float]
     wheelies_on: dict[str, float]
     timeouts: int
+    telemetry_mbit_per_m_off: float  # the controller's records, zstd Parquet (paper Table 2: 0.7 vs 1.2)
+    telemetry_mbit_per_m_on: float
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -121,6 +123,15 @@ def _yaw_err(results) -> float:
     return math.degrees(float(np.mean(errs))) if errs else math.nan
 
 
+def _mbit_per_m(results) -> float:
+    """Mean compressed telemetry per metre driven over runs (``trctl info``'s figure)."""
+    from .summary import summarize
+
+    vals = [summarize(r.telemetry)["mbit_per_m"] for r in results if r.telemetry]
+    vals = [v for v in vals if v is not None]
+    return float(np.mean(vals)) if vals else math.nan
+
+
 def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
     """Fig. 12 metrics from lists of ``DriveResult`` with TRCTL off and on."""
     lo, ln = _pool(off, "resultant"), _pool(on, "resultant")
@@ -142,6 +153,7 @@ def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
         yaw_error_off_deg=_yaw_err(off), yaw_error_on_deg=_yaw_err(on),
         duration_off=dur_off, duration_on=dur_on, speed_ratio=dur_off / dur_on if dur_on else math.nan,
         wheelies_off=_wheelies(off), wheelies_on=_wheelies(on), timeouts=timeouts,
+        telemetry_mbit_per_m_off=_mbit_per_m(off), telemetry_mbit_per_m_on=_mbit_per_m(on),
     )  # fmt: skip
 
 
@@ -169,6 +181,9 @@ def format_table(c: Comparison, paper: bool = True) -> str:
         f"|heading error| off {c.yaw_error_off_deg:.2f} deg, on {c.yaw_error_on_deg:.2f} deg; "
         f"wheelies on: {int(c.wheelies_on['count'])}; timeouts {c.timeouts}"
     )
+    mo, mn = c.telemetry_mbit_per_m_off, c.telemetry_mbit_per_m_on
+    lines.append(f"telemetry (8 Hz records, zstd Parquet) off {mo:.3f} Mbit/m, on {mn:.3f} Mbit/m "
+                 f"({mn / mo:.2f}x; paper Table 2 flight: 0.7 vs 1.2 Mbit/m, 1.8x)")  # fmt: skip
     if paper:
         lines.append("paper Fig. 12 (Scarecrow, units not stated): all 140.9/138.2 load, 30.2/25.6 torque")
     return "\n".join(lines)
