@@ -7,6 +7,8 @@ identities that return their argument unchanged.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .geometry import REVERSED_WHEELS, RoverGeometry
@@ -77,3 +79,23 @@ def wheel_list(geom: RoverGeometry, seq, *, odd: bool) -> list:
         return list(seq)
     r = [seq[j] for j in _REV_LIST]
     return [-x for x in r] if odd else r
+
+
+def wheels_axis1(geom: RoverGeometry, a: np.ndarray, *, odd: bool = False) -> np.ndarray:
+    """A per-wheel array with the wheel on axis 1, ``(N, 6, ...)``; its own inverse."""
+    if not geom.reversed:
+        return a
+    a = a[:, REVERSED_WHEELS]
+    return -a if odd else a
+
+
+def yaw_in(geom: RoverGeometry, yaw):
+    """The user's heading as the internal body frame's (§9: turned by pi about z)."""
+    return yaw + math.pi if geom.reversed else yaw
+
+
+def attitude_out(geom: RoverGeometry, roll, pitch, yaw_internal):
+    """Roll, pitch, yaw of the internal body frame as the user's (§9, §10)."""
+    if not geom.reversed:
+        return roll, pitch, yaw_internal
+    return -roll, -pitch, yaw_internal - math.pi

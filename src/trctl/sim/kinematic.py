@@ -33,6 +33,7 @@ All computation is in the internal (paper) frame; the results are converted to t
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -288,8 +289,7 @@ def simulate(
     ci = _frame.cmd_in(geom, cmd)
     planar = _planar_internal(geom, ci)
     psi_i = planar.psi
-    # internal body frame of a reversed rover = user's turned by pi about z (§9)
-    yaw_i = yaw_u + (math.pi if geom.reversed else 0.0)
+    yaw_i = _frame.yaw_in(geom, yaw_u)
     res = settle(geom, terrain, psi_i, x, y, yaw_i)
     dt = float(t[1] - t[0])
     return _signals(geom, terrain, cmd, spacing, res, x, y, yaw_i, psi_i, s, t, dt)
@@ -385,10 +385,8 @@ def _signals(
         omega=omega, beta=q[sl, 3], beta_dot=beta_dot, rho=q[sl, 4:6], rho_dot=rho_dot,
         psi=np.broadcast_to(psi_i, (omega.shape[0], 6)),
     )  # fmt: skip
-    perm = (lambda a: a) if not geom.reversed else (lambda a: a[:, _frame.REVERSED_WHEELS])
-    flip = np.array([-1.0, -1.0, 1.0]) if geom.reversed else np.ones(3)
-    att_sign = -1.0 if geom.reversed else 1.0
-    yaw_u = yaw_i - (math.pi if geom.reversed else 0.0)
+    wheels = functools.partial(_frame.wheels_axis1, geom)  # user wheel order (§9)
+    roll_u, pitch_u, yaw_u = _frame.attitude_out(geom, q[sl, 1], q[sl, 2], yaw_i[sl])
     return KinematicRun(
         geom=geom,
         terrain=terrain,
@@ -397,21 +395,21 @@ def _signals(
         s=s[sl].copy(),
         t=t[sl].copy(),
         position=p[sl].copy(),
-        roll=att_sign * q[sl, 1],
-        pitch=att_sign * q[sl, 2],
-        yaw=yaw_u[sl].copy(),
+        roll=np.array(roll_u),
+        pitch=np.array(pitch_u),
+        yaw=np.array(yaw_u),
         state=_frame.state_in(geom, st_i),  # its own inverse (§9)
-        v_body=v_body * flip,
-        wheel_centers=perm(Aw[sl]),
-        contact_points=perm(C[sl]),
-        wheel_velocity=perm(v_w) * flip,
-        skid=perm(np.where(lifted, np.nan, skid)) * flip[1],
-        cross_tilt=perm(np.where(lifted, np.nan, cross_tilt)) * flip[1],
+        v_body=_frame.vector_out(geom, v_body),
+        wheel_centers=wheels(Aw[sl]),
+        contact_points=wheels(C[sl]),
+        wheel_velocity=_frame.vector_out(geom, wheels(v_w)),
+        skid=wheels(np.where(lifted, np.nan, skid), odd=True),  # lateral: y flips with the frame
+        cross_tilt=wheels(np.where(lifted, np.nan, cross_tilt), odd=True),
         eta_geometric=_frame.wheels_out(geom, eta_g, odd=True),
         eta_paper=_frame.wheels_out(geom, eta_p, odd=True),
         theta_dot_geometric=_frame.wheels_out(geom, td_g, odd=True),
         theta_dot_paper=_frame.wheels_out(geom, td_p, odd=True),
-        lifted=perm(lifted),
+        lifted=wheels(lifted),
         converged=res.converged[sl].copy(),
         smooth=smooth,
         edge_distance=edge,

@@ -188,7 +188,7 @@ def simulate_2d(
         t=t[sl].copy(),
         x=xo_world[sl].copy(),
         z=z[sl].copy(),
-        pitch=(-th[sl] if rev else th[sl].copy()),
+        pitch=np.array(_frame.attitude_out(geom, 0.0, th[sl], 0.0)[1]),
         rho=_frame.state_in(geom, st).rho[:, 0].copy(),
         state=_frame.state_in(geom, st),
         v_body=_frame.vector_out(geom, v_body),
