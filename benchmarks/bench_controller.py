@@ -8,7 +8,7 @@ very states the controller built (read back from its telemetry), of the core cal
 (``SampleSolver.solve``) and of the batch API at N = 1 (building a ``RoverState``, ``contact_angles``
 + ``wheel_rates``). They are timed sample by sample in alternation, so load on a shared machine hits
 them alike; step - solve is the shell's own cost (inputs, rate filter, wheelie, timeout, telemetry
-record). Then the per-cycle cost of ``trctl.telemetry.speed_ratio`` on a
+record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a
 (1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
 through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
 project machine. The load average is printed: the figures mean little on a busy machine.
@@ -37,12 +37,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from trctl import RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates  # noqa: E402
-from trctl.controller import Controller, ControllerSample, DriveStep, _speed_ratio  # noqa: E402
-from trctl.logs import read_table, write_table  # noqa: E402
-from trctl.params import ControllerParams  # noqa: E402
-from trctl.replay import replay, synthetic_sensor_log  # noqa: E402
-from trctl.sample import SampleSolver  # noqa: E402
-from trctl.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
+from trctl.analysis.replay import replay, synthetic_sensor_log  # noqa: E402
+from trctl.control.controller import Controller, ControllerSample, DriveStep, _speed_ratio  # noqa: E402
+from trctl.control.params import ControllerParams  # noqa: E402
+from trctl.core.sample import SampleSolver  # noqa: E402
+from trctl.io.logs import read_table, write_table  # noqa: E402
+from trctl.io.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
 
 FLOOR_US = 100.0
 
@@ -168,7 +168,7 @@ def core_states(g: RoverGeometry, ss: list[ControllerSample]) -> list[RoverState
 
 
 def speed_ratio_cost(g: RoverGeometry) -> None:
-    """Why the controller keeps a scalar twin of ``trctl.telemetry.speed_ratio``: its cost per cycle."""
+    """Why the controller keeps a scalar twin of ``trctl.io.telemetry.speed_ratio``: its cost per cycle."""
     rng = np.random.default_rng(0)
     cmd, ref = rng.uniform(-0.2, 0.2, (2, 6))
     lc, lr = cmd.tolist(), ref.tolist()
@@ -180,7 +180,7 @@ def speed_ratio_cost(g: RoverGeometry) -> None:
     for _ in range(n):
         _speed_ratio(lc, lr)
     t2 = time.perf_counter()
-    print(f"[speed ratio, one cycle] trctl.telemetry.speed_ratio on (1, 6): {(t1 - t0) / n * 1e6:.1f} us; "
+    print(f"[speed ratio, one cycle] trctl.io.telemetry.speed_ratio on (1, 6): {(t1 - t0) / n * 1e6:.1f} us; "
           f"scalar twin: {(t2 - t1) / n * 1e6:.1f} us")  # fmt: skip
 
 

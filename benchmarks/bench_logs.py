@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trctl import logs
-from trctl import telemetry as tl
+from trctl.io import logs
+from trctl.io import telemetry as tl
 
 
 def _table(n: int) -> dict[str, np.ndarray]:

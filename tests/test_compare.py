@@ -49,7 +49,7 @@ def test_slip_is_one_minus_distance_over_wheel_path():
 def test_telemetry_volume_per_metre_is_reported_off_and_on():
     """Paper Table 2's Mbit/m: the compressed 8 Hz records over the distance driven, TRCTL off vs on."""
     from trctl.analysis.summary import summarize
-    from trctl.telemetry import empty_columns
+    from trctl.io.telemetry import empty_columns
 
     def with_tlm(r: DriveResult, n: int, noisy: bool) -> DriveResult:
         cols = empty_columns(n)

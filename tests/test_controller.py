@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
-from trctl.contact import input_valid
-from trctl.controller import (
+from trctl.control.controller import (
     _BUILT,
     TELEMETRY_FIELDS,
     Controller,
@@ -20,8 +19,16 @@ from trctl.controller import (
     _speed_ratio,
     step_timeout,
 )
-from trctl.params import Algorithm, ControllerParams, ControlMode, TelemMode, TimeoutParams, WheelieParams
-from trctl.telemetry import FIELDS, records_to_columns, speed_ratio, stack_wheels
+from trctl.control.params import (
+    Algorithm,
+    ControllerParams,
+    ControlMode,
+    TelemMode,
+    TimeoutParams,
+    WheelieParams,
+)
+from trctl.core.contact import input_valid
+from trctl.io.telemetry import FIELDS, records_to_columns, speed_ratio, stack_wheels
 
 CUR = RoverGeometry.preset("curiosity")
 PRESETS = ["curiosity", "perseverance", "osr"]

@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trctl import DriveCommand, RoverGeometry, RoverState, _kernel, planar_rates
-from trctl.contact import _contact_internal, _contact_numpy
-from trctl.rates import _rates_block, _rates_kernel
+from trctl import DriveCommand, RoverGeometry, RoverState, planar_rates
+from trctl.core import _kernel
+from trctl.core.contact import _contact_internal, _contact_numpy
+from trctl.core.rates import _rates_block, _rates_kernel
 
 pytestmark = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba not installed")
 

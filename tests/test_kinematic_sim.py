@@ -195,7 +195,7 @@ def test_2d_simulator_matches_3d_and_the_core_on_y_invariant_terrain(preset, ter
 
 # ------------------------------------------------------------------------------------ I/O and bad input
 def test_run_table_round_trips_through_the_log_writer(tmp_path):
-    from trctl.logs import read_table
+    from trctl.io.logs import read_table
 
     g = RoverGeometry.preset("osr")
     run = simulate(g, T.make("dome", geom=g), COMMANDS["straight"], distance=0.3, spacing=5e-3)

@@ -15,10 +15,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from trctl import logs
-from trctl import telemetry as tl
 from trctl.analysis.summary import summarize, wheelie_events
 from trctl.cli import main
+from trctl.io import logs
+from trctl.io import telemetry as tl
 
 FORMATS = [".parquet", ".csv", ".mcap"]
 
@@ -333,7 +333,7 @@ def test_summary_counts_algorithm_only_over_active_samples_and_says_so():
 
 def test_summary_of_a_controller_run_with_idle_cycles_counts_no_idle_sample_as_adaptive():
     from trctl import RoverGeometry
-    from trctl.controller import Controller, ControllerSample, DriveStep
+    from trctl.control.controller import Controller, ControllerSample, DriveStep
 
     g = RoverGeometry.preset("curiosity")
     c = Controller(g)

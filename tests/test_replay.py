@@ -10,10 +10,10 @@ import pytest
 from click.testing import CliRunner
 
 from trctl import RoverGeometry
+from trctl.analysis.replay import SENSOR_COLUMNS, replay, synthetic_sensor_log
 from trctl.cli import main
-from trctl.controller import Controller, ControllerSample, DriveStep
-from trctl.logs import read_table, write_table
-from trctl.replay import SENSOR_COLUMNS, replay, synthetic_sensor_log
+from trctl.control.controller import Controller, ControllerSample, DriveStep
+from trctl.io.logs import read_table, write_table
 
 CUR = RoverGeometry.preset("curiosity")
 FORMATS = [".csv", ".parquet", ".mcap"]

@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trctl import DriveCommand, RoverGeometry, RoverState, _frame, contact_angles, planar_rates, wheel_rates
-from trctl.contact import input_valid
-from trctl.sample import SampleSolver
+from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
+from trctl.core import frames as _frame
+from trctl.core.contact import input_valid
+from trctl.core.sample import SampleSolver
 
 
 def corrupt(rng, a):

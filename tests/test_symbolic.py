@@ -2,9 +2,9 @@
 
 The rigid-body chain body -> rocker -> bogie -> wheel -> contact is built here in sympy straight from
 ``docs/conventions.md`` (§3 rotations, §4 link angular velocities, §5 lever arms, §7 contact frame, §8
-no-slip relation), independently of ``trctl.kinematics``. It is then
+no-slip relation), independently of ``trctl.core.kinematics``. It is then
 
-1. compared with the numeric rows of ``trctl.kinematics.rows`` and the public
+1. compared with the numeric rows of ``trctl.core.kinematics.rows`` and the public
    ``trctl.wheel_rates_for_velocity`` / ``contact_angles_for_velocity`` at random points (relative 1e-12);
 2. compared *exactly* with the paper's Appendix B (wheel rates), Appendix C (z-row coefficients, eq 79)
    and eqs 70-75 (zeta^y), transcribed verbatim in ``tests/_appendix_b.py`` and repaired there; every
@@ -35,7 +35,7 @@ import sympy as sp
 from _appendix_b import PRINTED, REPAIRS, repaired, to_sympy
 
 import trctl
-from trctl import kinematics as kin
+from trctl.core import kinematics as kin
 
 PRESETS = ("curiosity", "perseverance", "osr")
 WHEELS = (1, 2, 3, 4, 5, 6)  # paper numbering; array column i - 1 (conventions §2)
@@ -222,7 +222,7 @@ def test_symbolic_rows_equal_kinematics_rows(row_functions, preset, seed):
 
 def to_user_frame(g: trctl.RoverGeometry, p: dict[str, np.ndarray]):
     """(state, eta, v_body) in the user's frame, and the map of internal per-wheel results to user ones,
-    written out from conventions §9 (independent of ``trctl._frame``)."""
+    written out from conventions §9 (independent of ``trctl.core.frames``)."""
     omega = np.stack([p["omega_x"], p["omega_y"], p["omega_z"]], axis=1)
     rho = np.stack([p["rho1"], p["rho2"]], axis=1)
     rho_dot = np.stack([p["rho1_dot"], p["rho2_dot"]], axis=1)

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from trctl import DriveCommand, RoverGeometry, Wheel, planar_rates
-from trctl import telemetry as tl
+from trctl.io import telemetry as tl
 
 # Paper Table 1, in its order (per-wheel rows expanded with its suffix order lf, lm, lr, rf, rm, rr).
 TABLE1_SCALARS = [

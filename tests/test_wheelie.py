@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from trctl import RoverGeometry
-from trctl.controller import Controller, ControllerSample, DriveStep
-from trctl.kinematics import chain
-from trctl.params import ControllerParams, WheelieParams
-from trctl.wheelie import WheelieSuppressor, wheelie_events
+from trctl.control.controller import Controller, ControllerSample, DriveStep
+from trctl.control.params import ControllerParams, WheelieParams
+from trctl.control.wheelie import WheelieSuppressor, wheelie_events
+from trctl.core.kinematics import chain
 
 CUR = RoverGeometry.preset("curiosity")
 LM, RM, LR, RR = 2, 3, 4, 5

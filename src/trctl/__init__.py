@@ -11,13 +11,13 @@ The numerical core (pure, vectorised over samples):
 Frames and signs: ``docs/conventions.md``.
 """
 
-from .ackermann import PlanarRates, planar_rates
-from .contact import ContactAngles, contact_angles, contact_angles_for_velocity
-from .controller import Controller, ControllerOutput, ControllerSample, DriveStep
-from .geometry import WHEEL_NAMES, RoverGeometry, Wheel
-from .params import ControllerParams
-from .rates import WheelRates, wheel_rates, wheel_rates_for_velocity
-from .state import DriveCommand, RoverState
+from .control.controller import Controller, ControllerOutput, ControllerSample, DriveStep
+from .control.params import ControllerParams
+from .core.ackermann import PlanarRates, planar_rates
+from .core.contact import ContactAngles, contact_angles, contact_angles_for_velocity
+from .core.geometry import WHEEL_NAMES, RoverGeometry, Wheel
+from .core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
+from .core.state import DriveCommand, RoverState
 
 __version__ = "0.1.0"
 

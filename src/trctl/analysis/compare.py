@@ -13,15 +13,13 @@ detections (count, mean duration, mean distance between onsets; Table 2).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import click
 import numpy as np
 
-from ..geometry import WHEEL_NAMES
+from ..core.geometry import WHEEL_NAMES
 
 __all__ = [
     "GROUPS",
@@ -30,8 +28,6 @@ __all__ = [
     "compare_runs",
     "format_table",
     "plot_cdfs",
-    "compare",
-    "simulate",
 ]
 
 GROUPS = {"all": [0, 1, 2, 3, 4, 5], "front": [0, 1], "middle": [2, 3], "rear": [4, 5]}
@@ -103,7 +99,7 @@ def _slip(results, R_w: float) -> np.ndarray:
     return np.nanmean(np.array(out), axis=0) if out else np.full(6, np.nan)
 
 
-def _wheelies(results) -> dict[str, float]:
+def wheelie_counts(results) -> dict[str, float]:
     n, durs, gaps = 0, [], []
     for r in results:
         s = r.samples
@@ -152,7 +148,7 @@ def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
         slip_off=_slip(off, R_w).tolist(), slip_on=_slip(on, R_w).tolist(),
         yaw_error_off_deg=_yaw_err(off), yaw_error_on_deg=_yaw_err(on),
         duration_off=dur_off, duration_on=dur_on, speed_ratio=dur_off / dur_on if dur_on else math.nan,
-        wheelies_off=_wheelies(off), wheelies_on=_wheelies(on), timeouts=timeouts,
+        wheelies_off=wheelie_counts(off), wheelies_on=wheelie_counts(on), timeouts=timeouts,
         telemetry_mbit_per_m_off=_mbit_per_m(off), telemetry_mbit_per_m_on=_mbit_per_m(on),
     )  # fmt: skip
 
@@ -221,7 +217,7 @@ def plot_cdfs(off: list, on: list, out_dir: Path, wheel: int = 5) -> list[Path]:
 def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_scale: float = 1.0,
                    progress: bool = True, geom=None) -> tuple[Comparison, list, list]:  # fmt: skip
     """Drive ``scenario`` ``runs`` times with TRCTL off and on (seeded runs 0..runs-1)."""
-    from ..geometry import RoverGeometry
+    from ..core.geometry import RoverGeometry
     from ..sim.scenarios import get, run_scenario
 
     sc = get(scenario)
@@ -241,97 +237,3 @@ def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_sc
     if bar:
         bar.close()
     return compare_runs(off, on, scenario, g.R_w), off, on
-
-
-_PLANTS = click.Choice(["scarecrow", "curiosity"])
-
-
-@click.command("compare")
-@click.option("--scenario", default="complex-terrain", show_default=True, help="Scenario name.")
-@click.option(
-    "--runs", default=3, show_default=True, type=click.IntRange(1, 20), help="Runs each, off and on."
-)
-@click.option(
-    "--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"])
-)
-@click.option("--length-scale", default=1.0, show_default=True, type=click.FloatRange(0.05, 1.0),
-              help="Shorten the drive (quick looks).")  # fmt: skip
-@click.option(
-    "--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False)
-)
-def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
-    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
-    from ..sim.scenarios import scenario_names
-
-    if scenario not in scenario_names():
-        raise click.ClickException(f"unknown scenario {scenario!r}; choose one of {scenario_names()}")
-    c, off, on = run_comparison(scenario, runs, plant, length_scale)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    click.echo(format_table(c))
-    pngs = plot_cdfs(off, on, out)
-    (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=1, default=float))
-    click.echo(f"wrote {out / 'comparison.json'}, " + ", ".join(str(p) for p in pngs))
-
-
-@click.command("simulate")
-@click.option("--scenario", required=True, help="Scenario name (trctl.sim.scenarios).")
-@click.option("--trctl/--no-trctl", "trctl_on", default=True, show_default=True)
-@click.option("--wheelie/--no-wheelie", default=True, show_default=True, help="Wheelie suppression.")
-@click.option(
-    "--plant", default="scarecrow", show_default=True, type=click.Choice(["scarecrow", "curiosity"])
-)
-@click.option("--run", "run_idx", default=0, show_default=True, type=int, help="Seeded run index.")
-@click.option("--length-scale", default=1.0, show_default=True, type=click.FloatRange(0.05, 1.0),
-              help="Shorten the drive (quick looks).")  # fmt: skip
-@click.option(
-    "--out", "out_path", default="telemetry.parquet", show_default=True, type=click.Path(dir_okay=False)
-)
-@click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
-              help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
-def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
-             out_path: str, plot_path: str | None) -> None:  # fmt: skip
-    """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
-    (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
-    (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
-    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it."""
-    from ..logs import write_table
-    from ..sim.drive import telemetry_table
-    from ..sim.scenarios import get, run_scenario
-
-    try:
-        sc = get(scenario)
-    except ValueError as e:
-        raise click.ClickException(str(e)) from None
-    r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                        length_scale=length_scale)  # fmt: skip
-    out = Path(out_path)
-    summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "steps": r.steps}  # fmt: skip
-    if out.suffix.lower() == ".npz":
-        np.savez_compressed(out, **r.samples)
-    else:
-        md = {k: json.dumps(v, default=float) for k, v in summary.items() if k != "steps"}
-        try:
-            write_table(out, telemetry_table(r), metadata=md)
-        except ValueError as e:
-            raise click.ClickException(str(e)) from None
-    side = out.with_suffix(".json")
-    side.write_text(json.dumps(summary, indent=1, default=float))
-    s = r.samples
-    m = s["driving"]
-    load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()
-    w = _wheelies([r])
-    click.echo(f"{sc.name}: {p.time:.1f} s simulated, {len(r.steps)} step(s), mean load {load:.1f} N, "
-               f"mean |torque| {torque:.1f} N m, wheelie detections {int(w['count'])}, "
-               f"max bogie angle L {math.degrees(s['rho'][:, 0].max()):.1f} deg "
-               f"R {math.degrees(s['rho'][:, 1].max()):.1f} deg")  # fmt: skip
-    if sc.approximation:
-        click.echo(f"note: {sc.approximation}")
-    click.echo(f"wrote {out} and {side}")
-    if plot_path:
-        from .wheelie_plot import plot_time_history
-
-        title = f"{sc.name}, TRCTL {'on' if trctl_on else 'off'}, suppression {'on' if wheelie else 'off'}"
-        plot_time_history({sc.name: r}, Path(plot_path), title=title)
-        click.echo(f"wrote {plot_path}")

@@ -23,18 +23,16 @@ Time comes from the ``time`` column; without one, samples are taken 1/8 s apart 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from typing import Any
 
-import click
 import numpy as np
 
-from ..geometry import WHEEL_NAMES
-from ..telemetry import ALGORITHM_ADAPTIVE, ALGORITHM_PLANAR, mean_speed_ratio, wheel_fields
+from ..core.geometry import WHEEL_NAMES
+from ..io.telemetry import ALGORITHM_ADAPTIVE, ALGORITHM_PLANAR, mean_speed_ratio, wheel_fields
 
-__all__ = ["PAPER_FLIGHT", "format_summary", "info", "summarize", "wheelie_events"]
+__all__ = ["PAPER_FLIGHT", "format_summary", "summarize", "wheelie_events"]
 
 #: The paper's flight figures (Table 2 and Sec. 4.3) that ``summarize`` reports alongside.
 PAPER_FLIGHT = {
@@ -85,7 +83,7 @@ def _count(columns: Mapping[str, np.ndarray], name: str) -> int | None:
 
 def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """Summary of a run (see the module docstring); JSON-ready (``None`` for undefined figures)."""
-    from ..logs import compressed_size
+    from ..io.logs import compressed_size
 
     names = list(columns)
     n = len(np.asarray(columns[names[0]])) if names else 0
@@ -225,28 +223,3 @@ def format_summary(s: Mapping[str, Any]) -> str:
     )
     width = max(16, *(len(k) for k, _ in rows))
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
-
-
-@click.command()
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-@click.option("--topic", default=None, help="MCAP topic to read (default: the only one, or 'telemetry').")
-def info(file: str, as_json: bool, topic: str | None) -> None:
-    """Summarise a telemetry log (.parquet, .csv, .mcap): samples, distance, speed ratio, failures,
-    faults, wheelie detections and telemetry size per metre."""
-    from ..logs import LogError, read_table
-
-    try:
-        table = read_table(file, topic=topic)
-    except LogError as e:
-        raise click.ClickException(str(e)) from None
-    s = summarize(table.columns)
-    if as_json:
-        click.echo(
-            json.dumps({"file": file, "topic": table.topic, "metadata": table.metadata, **s}, indent=2)
-        )
-        return
-    click.echo(f"{'file':<16}  {file} (topic {table.topic})")
-    for k, v in table.metadata.items():
-        click.echo(f"{'meta ' + k:<16}  {' '.join(v.split())}")
-    click.echo(format_summary(s))

@@ -30,10 +30,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import DriveCommand, planar_rates
-from .. import telemetry as tl
-from ..controller import Controller, ControllerSample, DriveStep
-from ..params import ControllerParams
-from .physics import R_PSI, R_QROOT, RAW_WIDTH, Plant
+from ..control.controller import Controller, ControllerSample, DriveStep
+from ..control.params import ControllerParams
+from ..io import telemetry as tl
+from .mujoco.plant import R_PSI, R_QROOT, RAW_WIDTH, Plant
 
 __all__ = [
     "Arc",
@@ -351,7 +351,7 @@ def run_drive(
 
 
 def _planar_reason(g, ds: DriveStep, params: ControllerParams) -> str:
-    from ..controller import planar_reason
+    from ..control.controller import planar_reason
 
     return planar_reason(g, ds, params)
 

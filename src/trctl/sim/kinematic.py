@@ -40,12 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import _frame
-from ..ackermann import _planar_internal
-from ..contact import ContactAngles, contact_angles, contact_angles_for_velocity
-from ..geometry import WHEEL_NAMES, RoverGeometry
-from ..rates import WheelRates, wheel_rates, wheel_rates_for_velocity
-from ..state import DriveCommand, RoverState
+from ..core import frames
+from ..core.ackermann import _planar_internal
+from ..core.contact import ContactAngles, contact_angles, contact_angles_for_velocity
+from ..core.geometry import WHEEL_NAMES, RoverGeometry
+from ..core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
+from ..core.state import DriveCommand, RoverState
 from ..terrain import Terrain
 from .settle import Rig, Settled, rotation, settle
 
@@ -74,7 +74,7 @@ def path_poses(
     """World (x, y, yaw) of O in the **user** frame at sample indices ``k`` (conventions §6, §10: O
     starts at the origin heading +x), the distance travelled ``s`` (of O; for a turn in place, of the
     farthest wheel) and the time ``t`` at the planar baseline's speed."""
-    p = _planar_internal(geom, _frame.cmd_in(geom, cmd))
+    p = _planar_internal(geom, frames.cmd_in(geom, cmd))
     s = k * spacing
     if cmd.is_turn_in_place:
         far = float(np.hypot(geom.wheel_positions[:, 0], geom.wheel_positions[:, 1]).max())
@@ -240,7 +240,7 @@ class KinematicRun:
 
     def save(self, path: Any) -> Any:
         """Write ``to_table()`` with ``trctl.logs.write_table`` (format by extension)."""
-        from ..logs import write_table
+        from ..io.logs import write_table
 
         return write_table(path, self.to_table(), metadata=self.metadata(), topic="kinematic")
 
@@ -286,10 +286,10 @@ def simulate(
         raise ValueError(f"distance: {distance} m is shorter than one spacing ({spacing} m)")
     k = np.arange(-_PAD, n + _PAD, dtype=float)
     x, y, yaw_u, s, t = path_poses(geom, cmd, k, spacing)
-    ci = _frame.cmd_in(geom, cmd)
+    ci = frames.cmd_in(geom, cmd)
     planar = _planar_internal(geom, ci)
     psi_i = planar.psi
-    yaw_i = _frame.yaw_in(geom, yaw_u)
+    yaw_i = frames.yaw_in(geom, yaw_u)
     res = settle(geom, terrain, psi_i, x, y, yaw_i)
     dt = float(t[1] - t[0])
     return _signals(geom, terrain, cmd, spacing, res, x, y, yaw_i, psi_i, s, t, dt)
@@ -385,8 +385,8 @@ def _signals(
         omega=omega, beta=q[sl, 3], beta_dot=beta_dot, rho=q[sl, 4:6], rho_dot=rho_dot,
         psi=np.broadcast_to(psi_i, (omega.shape[0], 6)),
     )  # fmt: skip
-    wheels = functools.partial(_frame.wheels_axis1, geom)  # user wheel order (§9)
-    roll_u, pitch_u, yaw_u = _frame.attitude_out(geom, q[sl, 1], q[sl, 2], yaw_i[sl])
+    wheels = functools.partial(frames.wheels_axis1, geom)  # user wheel order (§9)
+    roll_u, pitch_u, yaw_u = frames.attitude_out(geom, q[sl, 1], q[sl, 2], yaw_i[sl])
     return KinematicRun(
         geom=geom,
         terrain=terrain,
@@ -398,120 +398,20 @@ def _signals(
         roll=np.array(roll_u),
         pitch=np.array(pitch_u),
         yaw=np.array(yaw_u),
-        state=_frame.state_in(geom, st_i),  # its own inverse (§9)
-        v_body=_frame.vector_out(geom, v_body),
+        state=frames.state_in(geom, st_i),  # its own inverse (§9)
+        v_body=frames.vector_out(geom, v_body),
         wheel_centers=wheels(Aw[sl]),
         contact_points=wheels(C[sl]),
-        wheel_velocity=_frame.vector_out(geom, wheels(v_w)),
+        wheel_velocity=frames.vector_out(geom, wheels(v_w)),
         skid=wheels(np.where(lifted, np.nan, skid), odd=True),  # lateral: y flips with the frame
         cross_tilt=wheels(np.where(lifted, np.nan, cross_tilt), odd=True),
-        eta_geometric=_frame.wheels_out(geom, eta_g, odd=True),
-        eta_paper=_frame.wheels_out(geom, eta_p, odd=True),
-        theta_dot_geometric=_frame.wheels_out(geom, td_g, odd=True),
-        theta_dot_paper=_frame.wheels_out(geom, td_p, odd=True),
+        eta_geometric=frames.wheels_out(geom, eta_g, odd=True),
+        eta_paper=frames.wheels_out(geom, eta_p, odd=True),
+        theta_dot_geometric=frames.wheels_out(geom, td_g, odd=True),
+        theta_dot_paper=frames.wheels_out(geom, td_p, odd=True),
         lifted=wheels(lifted),
         converged=res.converged[sl].copy(),
         smooth=smooth,
         edge_distance=edge,
         info={"iterations_max": int(res.iterations.max()), "clearance_max": float(np.nanmax(res.clearance))},
     )
-
-
-# ---------------------------------------------------------------------------------------------- CLI
-def _cli():
-    import click
-
-    from ..cli import _geometry, with_geometry
-
-    @click.command(name="kinematic")
-    @with_geometry
-    @click.option(
-        "--terrain",
-        "terrain_name",
-        default="dome",
-        show_default=True,
-        help="Named terrain (flat, dome, ramp, slope, bump, step, complex, rocks, profile).",
-    )
-    @click.option(
-        "--terrain-file", type=click.Path(dir_okay=False), help="Terrain TOML/JSON (overrides --terrain)."
-    )
-    @click.option("--wheel", default=None, help="Wheel whose track carries the feature (dome default RF).")
-    @click.option(
-        "--path",
-        "path_kind",
-        type=click.Choice(["straight", "arc", "turn"]),
-        default="straight",
-        show_default=True,
-    )
-    @click.option(
-        "--radius", type=float, default=5.0, show_default=True, help="Signed arc radius, m (--path arc)."
-    )
-    @click.option("--backward", is_flag=True, help="Drive backward (turn left for --path turn).")
-    @click.option(
-        "--distance",
-        type=float,
-        default=2.0,
-        show_default=True,
-        help="Travel of O, m (for a turn: of the farthest wheel).",
-    )
-    @click.option("--spacing", type=float, default=1e-3, show_default=True, help="Settling interval, m.")
-    @click.option(
-        "--out",
-        "out",
-        type=click.Path(dir_okay=False),
-        default="kinematic.parquet",
-        show_default=True,
-        help="Run table (.parquet, .csv or .mcap).",
-    )
-    @click.option(
-        "--png",
-        type=click.Path(dir_okay=False),
-        default="kinematic.png",
-        show_default=True,
-        help="Fig. 7-style figure (ideal rates beside the algorithm's).",
-    )
-    def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kind, radius, backward,
-                  distance, spacing, out, png):  # fmt: skip
-        """Settle the rover along a path over a terrain (Sec. 2.8): ideal rates vs TRCTL's output."""
-        from .. import terrain as T
-        from ..analysis.plots import fig7
-
-        g = _geometry(preset, geometry_file)
-        d = -1 if backward else 1
-        cmd = {
-            "straight": DriveCommand(math.inf, d),
-            "arc": DriveCommand(radius, d),
-            "turn": DriveCommand(0.0, d),
-        }
-        try:
-            if path_kind == "arc" and (not math.isfinite(radius) or radius == 0):
-                raise ValueError("--radius: an arc needs a finite, non-zero radius")
-            kw = {} if wheel is None else {"wheel": wheel}
-            t = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g, **kw)
-            run = simulate(g, t, cmd[path_kind], distance=distance, spacing=spacing)
-        except ValueError as e:
-            raise click.ClickException(str(e)) from None
-        run.save(out)
-        fig7(run, png)
-        err = run.approximation_error()
-        ca, w = run.core_for_velocity()
-        ok = run.smooth & ~run.lifted.any(axis=1)
-        proof = float(
-            np.nanmax(np.abs(w.theta_dot[ok] - run.theta_dot_paper[ok]))
-            / np.nanmax(np.abs(run.theta_dot_paper[ok]))
-        )
-        click.echo(
-            f"{run.n} poses over {t.name or t.kind} ({g.name}); converged {run.converged.mean():.1%}, "
-            f"smooth {run.smooth.mean():.1%}, lifted wheel-samples {int(run.lifted.sum())}"
-        )
-        click.echo(f"Sec. 2.8 check (core fed the true velocity vs ideal): max relative error {proof:.2e}")
-        click.echo(
-            f"flat-ground approximation vs ideal: rate max {err.rate_max:.3f} / rms {err.rate_rms:.4f} "
-            f"of the cap (worst {err.worst_wheel}); contact angle max {err.eta_max_deg:.2f} deg"
-        )
-        click.echo(f"wrote {out} and {png}")
-
-    return kinematic
-
-
-cli = _cli()

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _frame
-from ..ackermann import _planar_internal
-from ..geometry import RoverGeometry
-from ..state import DriveCommand, RoverState
+from ..core import frames
+from ..core.ackermann import _planar_internal
+from ..core.geometry import RoverGeometry
+from ..core.state import DriveCommand, RoverState
 from ..terrain import Terrain
 from .kinematic import _PAD, fd_derivative, path_poses
 from .settle import Rig
@@ -174,7 +174,7 @@ def simulate_2d(
     cth, sth = np.cos(th[sl]), np.sin(th[sl])
     v_body = np.stack([cth * vxo - sth * vzo, np.zeros_like(vxo), sth * vxo + cth * vzo], axis=1)
     nn = vxo.size
-    psi = _planar_internal(geom, _frame.cmd_in(geom, cmd)).psi
+    psi = _planar_internal(geom, frames.cmd_in(geom, cmd)).psi
     st = RoverState(
         omega=np.stack([np.zeros(nn), thd, np.zeros(nn)], 1), beta=np.zeros(nn), beta_dot=np.zeros(nn),
         rho=np.stack([rho[sl]] * 2, 1), rho_dot=np.stack([rd, rd], 1), psi=np.broadcast_to(psi, (nn, 6)),
@@ -188,11 +188,11 @@ def simulate_2d(
         t=t[sl].copy(),
         x=xo_world[sl].copy(),
         z=z[sl].copy(),
-        pitch=np.array(_frame.attitude_out(geom, 0.0, th[sl], 0.0)[1]),
-        rho=_frame.state_in(geom, st).rho[:, 0].copy(),
-        state=_frame.state_in(geom, st),
-        v_body=_frame.vector_out(geom, v_body),
-        eta=_frame.wheels_out(geom, eta, odd=True),
-        theta_dot=_frame.wheels_out(geom, td, odd=True),
+        pitch=np.array(frames.attitude_out(geom, 0.0, th[sl], 0.0)[1]),
+        rho=frames.state_in(geom, st).rho[:, 0].copy(),
+        state=frames.state_in(geom, st),
+        v_body=frames.vector_out(geom, v_body),
+        eta=frames.wheels_out(geom, eta, odd=True),
+        theta_dot=frames.wheels_out(geom, td, odd=True),
         converged=conv[sl].copy(),
     )

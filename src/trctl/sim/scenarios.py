@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import RoverGeometry
+from ..core.geometry import RoverGeometry
 from .drive import Arc, DriveOptions, DriveResult, Primitive, TurnInPlace, Waypoint, run_drive
-from .physics import Plant, PlantConfig, patches_from_terrain
+from .mujoco.plant import Plant, PlantConfig, patches_from_terrain
 
 __all__ = ["Scenario", "SCENARIOS", "get", "run_scenario", "scenario_names"]
 

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import RoverGeometry
+from ..core.geometry import RoverGeometry
 from ..terrain import Terrain
 
 __all__ = ["Settled", "Rig", "settle", "rotation"]

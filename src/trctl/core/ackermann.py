@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import _frame
+from . import frames
 from .geometry import WHEEL_NAMES, RoverGeometry
 from .state import DriveCommand
 
@@ -76,7 +76,7 @@ def _planar_uncached(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
 def check_steering(geom: RoverGeometry, cmd: DriveCommand) -> None:
     """Raise ``ValueError`` if ``cmd`` needs steering beyond the rover's (``geom.steer_limit``, fixed
     middle wheels). Check a command before it is driven; the control loop never raises."""
-    psi = _planar_internal(geom, _frame.cmd_in(geom, cmd)).psi
+    psi = _planar_internal(geom, frames.cmd_in(geom, cmd)).psi
     radius = cmd.radius
     fixed = ~geom.steerable_mask
     bad_fixed = fixed & (np.abs(psi) > 1e-12)
@@ -97,12 +97,12 @@ def planar_rates(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     steering is returned whatever the rover's steering range; ``check_steering`` tells whether it
     can be driven.
     """
-    res = _planar_internal(geom, _frame.cmd_in(geom, cmd))
+    res = _planar_internal(geom, frames.cmd_in(geom, cmd))
     if not geom.reversed:
         return res
     return PlanarRates(
-        psi=_frame.wheels_out(geom, res.psi, odd=False),
-        theta_dot=_frame.wheels_out(geom, res.theta_dot, odd=True),
+        psi=frames.wheels_out(geom, res.psi, odd=False),
+        theta_dot=frames.wheels_out(geom, res.theta_dot, odd=True),
         xdot=-res.xdot,
         omega_z=res.omega_z,
     )

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _frame, _kernel
+from . import _kernel, frames
 from .ackermann import _planar_internal
 from .geometry import RoverGeometry
 from .kinematics import ON_BOGIE, SIDE, chain, contact_axes, known_motion, wheel_velocity
@@ -107,14 +107,14 @@ def _fallback_internal(geom: RoverGeometry, fallback: np.ndarray | float, n: int
     f = np.asarray(fallback, dtype=float)
     if f.shape != (n, 6):
         f = np.broadcast_to(f, (n, 6))
-    return _frame.wheels_in(geom, f, odd=True)
+    return frames.wheels_in(geom, f, odd=True)
 
 
 def _out(geom: RoverGeometry, c: ContactAngles) -> ContactAngles:
     if not geom.reversed:
         return c
     return ContactAngles(
-        _frame.wheels_out(geom, c.eta, odd=True), _frame.wheels_out(geom, c.failed, odd=False)
+        frames.wheels_out(geom, c.eta, odd=True), frames.wheels_out(geom, c.failed, odd=False)
     )
 
 
@@ -135,8 +135,8 @@ def contact_angles(
     are flagged in ``failed`` and given ``fallback`` (scalar, (6,) or (N, 6); the controller passes the
     last good estimate).
     """
-    s = _frame.state_in(geom, state)
-    xdot0 = _planar_internal(geom, _frame.cmd_in(geom, cmd)).xdot
+    s = frames.state_in(geom, state)
+    xdot0 = _planar_internal(geom, frames.cmd_in(geom, cmd)).xdot
     v = np.zeros((s.n, 3))
     v[:, 0] = xdot0
     ms = MIN_SPEED_FRACTION * geom.R_w * cmd.cap(geom.theta_dot_max) if min_speed is None else min_speed
@@ -158,8 +158,8 @@ def contact_angles_for_velocity(
     geometric no-slip contact angles. omega (including omega_z) and the suspension rates come from
     ``state``.
     """
-    s = _frame.state_in(geom, state)
+    s = frames.state_in(geom, state)
     v = np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3))
-    v = _frame.vector_in(geom, v)
+    v = frames.vector_in(geom, v)
     res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), min_speed)
     return _out(geom, res)

@@ -54,13 +54,13 @@ from functools import cached_property
 
 import numpy as np
 
-from . import _frame
-from .ackermann import check_steering, planar_rates
-from .geometry import RoverGeometry
+from ..core import frames
+from ..core.ackermann import check_steering, planar_rates
+from ..core.geometry import RoverGeometry
+from ..core.sample import SampleSolver
+from ..core.state import DriveCommand
+from ..io.telemetry import FIELDS, empty_record, wheel_fields
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode
-from .sample import SampleSolver
-from .state import DriveCommand
-from .telemetry import FIELDS, empty_record, wheel_fields
 from .wheelie import WheelieSuppressor
 
 __all__ = [
@@ -589,11 +589,11 @@ class Controller:
         if not g.reversed:
             return self._wheelie.update(rho, rho_dot, current, td, self.cap)
         td2, fl, f = self._wheelie.update(
-            _frame.pair_in(g, rho), _frame.pair_in(g, rho_dot), _frame.wheel_list(g, current, odd=False),
-            _frame.wheel_list(g, td, odd=True), self.cap,
+            frames.pair_in(g, rho), frames.pair_in(g, rho_dot), frames.wheel_list(g, current, odd=False),
+            frames.wheel_list(g, td, odd=True), self.cap,
         )  # fmt: skip
         # the internal right bogie is the user's left (conventions §9): flags (lm, lr, rm, rr) swap sides
-        return _frame.wheel_list(g, td2, odd=True), [fl[2], fl[3], fl[0], fl[1]], f
+        return frames.wheel_list(g, td2, odd=True), [fl[2], fl[3], fl[0], fl[1]], f
 
     def _record(self, t, s, active, algorithm, sr, rates, wheelie, omega, roll, pitch, yaw, eta, td,
                 ack, cfail, rfail, xdot, zdot, wz, limiting, input_fault, beta, rho, steer, current,

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _frame, _kernel
+from . import _kernel, frames
 from .ackermann import _planar_internal, _rolling_sense
 from .contact import MIN_SPEED_FRACTION, contact_angles
 from .geometry import RoverGeometry
@@ -94,14 +94,14 @@ class SampleSolver:
         p[0] = psi
         fb[0] = fallback
         if g.reversed:
-            o, b, bd, r, rd, p = _frame.arrays_in(g, o, b, bd, r, rd, p)
-            fb = _frame.wheels_in(g, fb, odd=True)
+            o, b, bd, r, rd, p = frames.arrays_in(g, o, b, bd, r, rd, p)
+            fb = frames.wheels_in(g, fb, odd=True)
         ci, pl, sense, cap = self._constants(cmd)
         eta, cfail, valid = _kernel.contact_kernel(
             o, b, bd, r, rd, p, self._v, fb, MIN_SPEED_FRACTION * g.R_w * cap, self._L, self._lim
         )
         if ci is None:
-            return self._idle(fallback, _frame.wheels_out(g, valid[0], odd=False))
+            return self._idle(fallback, frames.wheels_out(g, valid[0], odd=False))
         if not rates or ci.is_turn_in_place:
             k = int(np.argmax(np.abs(pl.theta_dot)))
             return self._out(eta[0], cfail[0], valid[0], pl.theta_dot, pl.xdot, 0.0, pl.omega_z, k,
@@ -123,7 +123,7 @@ class SampleSolver:
                 self._per_cmd = (None, None, None, g.theta_dot_max)
                 self._v[0, 0] = 0.0
             else:
-                ci = _frame.cmd_in(g, cmd)
+                ci = frames.cmd_in(g, cmd)
                 pl = _planar_internal(g, ci)
                 self._per_cmd = (ci, pl, _rolling_sense(g, ci), cmd.cap(g.theta_dot_max))
                 self._v[0, 0] = pl.xdot  # the flat-ground velocity of O (eqs 10-12)
@@ -133,13 +133,13 @@ class SampleSolver:
     def _out(self, eta, cfail, valid, td, xd, zd, wz, k, rfail, fallback, scaled) -> SampleResult:
         g = self.geom
         if g.reversed:
-            eta = _frame.wheels_out(g, eta, odd=True)
-            cfail = _frame.wheels_out(g, cfail, odd=False)
-            valid = _frame.wheels_out(g, valid, odd=False)
-            td = _frame.wheels_out(g, td, odd=True)
-            rfail = _frame.wheels_out(g, rfail, odd=False)
+            eta = frames.wheels_out(g, eta, odd=True)
+            cfail = frames.wheels_out(g, cfail, odd=False)
+            valid = frames.wheels_out(g, valid, odd=False)
+            td = frames.wheels_out(g, td, odd=True)
+            rfail = frames.wheels_out(g, rfail, odd=False)
             xd = -xd
-            k = int(_frame.wheel_index_out(g, k)) if k >= 0 else k
+            k = int(frames.wheel_index_out(g, k)) if k >= 0 else k
         return SampleResult(eta, cfail, valid, td, xd, zd, wz, k, rfail, fallback, scaled)
 
     def _idle(self, fallback, valid) -> SampleResult:
@@ -154,7 +154,7 @@ class SampleSolver:
 
         g = self.geom
         st = RoverState(omega=omega, beta=beta, beta_dot=beta_dot, rho=rho, rho_dot=rho_dot, psi=psi)
-        valid = _frame.wheels_out(g, input_valid(g, _frame.state_in(g, st))[0], odd=False)
+        valid = frames.wheels_out(g, input_valid(g, frames.state_in(g, st))[0], odd=False)
         c = cmd if cmd is not None else DriveCommand()
         ca = contact_angles(g, st, c, fallback=np.asarray(fallback, dtype=float))
         if cmd is None:

@@ -43,7 +43,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..geometry import RoverGeometry
+from ...core.geometry import RoverGeometry
 
 __all__ = [
     "C_MJ",
@@ -265,7 +265,7 @@ def patches_from_terrain(
     ``soft_below`` is taken for sand and gets the soft contact (``SurfacePatch.soft``): an approximation,
     MuJoCo has no deformable soil.
     """
-    from .. import terrain as T
+    from ... import terrain as T
 
     if not (math.isfinite(tolerance) and 1e-5 <= tolerance <= 0.02):
         raise ValueError(f"patches_from_terrain: tolerance must lie in [1e-5, 0.02] m, got {tolerance!r}")

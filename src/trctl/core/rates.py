@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _frame, _kernel
+from . import _kernel, frames
 from .ackermann import _planar_internal, _rolling_sense
 from .contact import input_valid, sanitized
 from .geometry import RoverGeometry
@@ -193,12 +193,12 @@ def _out(geom: RoverGeometry, w: WheelRates) -> WheelRates:
     if not geom.reversed:
         return w
     return WheelRates(
-        theta_dot=_frame.wheels_out(geom, w.theta_dot, odd=True),
+        theta_dot=frames.wheels_out(geom, w.theta_dot, odd=True),
         xdot=-w.xdot,
         zdot=w.zdot,
         omega_z=w.omega_z,
-        limiting_wheel=_frame.wheel_index_out(geom, w.limiting_wheel),
-        failed=_frame.wheels_out(geom, w.failed, odd=False),
+        limiting_wheel=frames.wheel_index_out(geom, w.limiting_wheel),
+        failed=frames.wheels_out(geom, w.failed, odd=False),
         fallback=w.fallback,
         scaled=w.scaled,
     )
@@ -218,12 +218,12 @@ def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: Dr
     ``eta`` (N, 6) or (6,) are the contact angles (from ``contact_angles``). A turn in place always
     uses the planar rates (Sec. 6). See the module docstring for the cap and fallback rules.
     """
-    s = _frame.state_in(geom, state)
-    c = _frame.cmd_in(geom, cmd)
+    s = frames.state_in(geom, state)
+    c = frames.cmd_in(geom, cmd)
     e = np.asarray(eta, dtype=float)
     if e.shape != (s.n, 6):
         e = np.broadcast_to(e, (s.n, 6))
-    e = _frame.wheels_in(geom, e, odd=True)
+    e = frames.wheels_in(geom, e, odd=True)
     if c.is_turn_in_place:
         return _out(geom, _turn_in_place(geom, s.n, c))
     if _kernel.AVAILABLE:
@@ -243,9 +243,9 @@ def wheel_rates_for_velocity(
     No cap is applied: these are the ideal rates of a known motion, compared against a simulator.
     ``failed`` marks wheels with bad inputs (their rate is NaN); ``limiting_wheel`` is the fastest.
     """
-    s = _frame.state_in(geom, state)
-    e = _frame.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
-    v = _frame.vector_in(geom, np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3)))
+    s = frames.state_in(geom, state)
+    e = frames.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
+    v = frames.vector_in(geom, np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3)))
     ok = input_valid(geom, s) & np.isfinite(e) & np.isfinite(v).all(axis=1)[:, None]
     R = _rows_for(geom, sanitized(s), np.nan_to_num(e))
     wz = s.omega[:, 2]

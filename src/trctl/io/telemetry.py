@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import WHEEL_NAMES
+from ..core.geometry import WHEEL_NAMES
 
 __all__ = [
     "ALGORITHM_ADAPTIVE",

@@ -1,74 +1,23 @@
-"""Command-line interface: ``trctl VERB ...``.
-
-Each verb lives in the module that owns its work and is registered here by name, so ``trctl --help``
-stays fast (verbs import their dependencies only when run).
-"""
+"""``trctl demo``: the main job on its embedded default (the complex-terrain course, TRCTL off vs on)."""
 
 from __future__ import annotations
 
-import importlib
 import math
-import sys
 
 import click
 import numpy as np
 
-#: verb -> "module:function" of a click command, imported on first use.
-_COMMANDS: dict[str, str] = {
-    "info": "trctl.analysis.summary:info",
-    "simulate": "trctl.analysis.compare:simulate",
-    "compare": "trctl.analysis.compare:compare",
-    "replay": "trctl.replay:replay_command",
-    "kinematic": "trctl.sim.kinematic:cli",
-}
+from .options import load_geometry, with_geometry
 
-
-class _LazyGroup(click.Group):
-    def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted([*super().list_commands(ctx), *_COMMANDS])
-
-    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
-        if name in _COMMANDS:
-            mod, _, attr = _COMMANDS[name].partition(":")
-            return getattr(importlib.import_module(mod), attr)
-        return super().get_command(ctx, name)
-
-
-@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="trctl")
-def main() -> None:
-    """trctl: terrain-adaptive wheel speed control for rocker-bogie rovers (Curiosity's TRCTL)."""
-
-
-def _geometry(preset: str, geometry_file: str | None):
-    from .geometry import RoverGeometry
-
-    try:
-        return RoverGeometry.load(geometry_file) if geometry_file else RoverGeometry.preset(preset)
-    except ValueError as e:
-        raise click.ClickException(str(e)) from None
-
-
-geometry_options = [
-    click.option("--rover", "preset", default="curiosity", show_default=True,
-                 type=click.Choice(["curiosity", "perseverance", "osr"]), help="Geometry preset."),
-    click.option("--geometry", "geometry_file", type=click.Path(dir_okay=False),
-                 help="Geometry TOML file (overrides --rover)."),
-]  # fmt: skip
-
-
-def with_geometry(f):
-    for opt in reversed(geometry_options):
-        f = opt(f)
-    return f
+__all__ = ["demo"]
 
 
 def _lf_climb_state(g, p, slope_deg: float):
     """A kinematically consistent state on flat ground with LF starting up a rock face: solve the
     attitude and suspension rates that lift LF's centre at v tan(slope) and keep the others level."""
-    from . import RoverState
-    from ._frame import state_in
-    from .kinematics import chain, known_motion
+    from .. import RoverState
+    from ..core.frames import state_in
+    from ..core.kinematics import chain, known_motion
 
     basis = np.eye(6)  # unknowns (zdot, omega_x, omega_y, beta_dot, rho1_dot, rho2_dot), user frame
     z0 = np.zeros(6)
@@ -94,7 +43,7 @@ def _lf_climb_state(g, p, slope_deg: float):
                       rho=[0.0, 0.0], rho_dot=u[4:6], psi=p.psi)  # fmt: skip
 
 
-@main.command()
+@click.command()
 @with_geometry
 @click.option(
     "--radius",
@@ -116,15 +65,15 @@ def _lf_climb_state(g, p, slope_deg: float):
 def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, runs: int, out_dir: str) -> None:
     """The complex-terrain course (paper Fig. 9) on the MuJoCo testbed, TRCTL off vs on: the Fig. 12-style
     table (about a minute). ``--quick``: the kinematic example of LF climbing a rock."""
-    from . import DriveCommand, contact_angles, planar_rates, wheel_rates
-    from .geometry import WHEEL_NAMES
+    from .. import DriveCommand, contact_angles, planar_rates, wheel_rates
+    from ..core.geometry import WHEEL_NAMES
 
-    g = _geometry(preset, geometry_file)
+    g = load_geometry(preset, geometry_file)
     if not quick:
         import json
         from pathlib import Path
 
-        from .analysis.compare import format_table, plot_cdfs, run_comparison
+        from ..analysis.compare import format_table, plot_cdfs, run_comparison
 
         if g.reversed:
             raise click.ClickException("the physics testbed does not support reversed rovers; use --quick")
@@ -154,7 +103,3 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
     ratio = np.median(np.sort(np.abs(w.theta_dot[0] / p.theta_dot))[1:])
     click.echo(f"limiting wheel {lim}; body xdot {w.xdot[0]:.4f} m/s (planar {p.xdot:.4f});"
                f" speed ratio {ratio:.3f}")  # fmt: skip
-
-
-if __name__ == "__main__":
-    sys.exit(main())

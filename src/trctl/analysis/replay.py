@@ -27,27 +27,23 @@ stderr, exit status 1, no output file.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import click
 import numpy as np
 
-from .cli import _geometry, with_geometry
-from .controller import Controller, ControllerSample, DriveStep
-from .geometry import RoverGeometry
-from .params import ControllerParams
+from ..control.controller import Controller, ControllerSample, DriveStep
+from ..control.params import ControllerParams
+from ..core.geometry import RoverGeometry
 
 __all__ = [
     "OPTIONAL_COLUMNS",
     "ReplayResult",
     "SENSOR_COLUMNS",
     "replay",
-    "replay_command",
     "summary",
     "synthetic_sensor_log",
 ]
@@ -101,7 +97,7 @@ def replay(
 
     Raises ``ValueError`` naming the first missing or non-numeric column, or for an empty table; the
     per-sample controller itself never raises."""
-    from .telemetry import records_to_columns
+    from ..io.telemetry import records_to_columns
 
     missing = [c for c in SENSOR_COLUMNS if c not in columns]
     if missing:
@@ -152,8 +148,8 @@ def _step_of(sid: float, length: float, dh: float) -> DriveStep | _RejectedStep 
 
 def summary(res: ReplayResult) -> dict[str, Any]:
     """Machine-readable figures of a replay (``--json``)."""
-    from .telemetry import mean_speed_ratio
-    from .wheelie import wheelie_events
+    from ..control.wheelie import wheelie_events
+    from ..io.telemetry import mean_speed_ratio
 
     cols = res.columns
     active = cols["f_trctl_active"]
@@ -184,74 +180,11 @@ def summary(res: ReplayResult) -> dict[str, Any]:
     }
 
 
-@click.command("replay")
-@click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False))
-@click.option(
-    "--out",
-    "out_path",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="Telemetry file to write (.parquet, .csv or .mcap).",
-)
-@with_geometry
-@click.option(
-    "--params",
-    "params_file",
-    type=click.Path(dir_okay=False),
-    help="Controller parameter TOML (trctl.params; defaults otherwise).",
-)
-@click.option(
-    "--topic", default=None, help="MCAP topic of the sensor log (default: the only one, or 'sensors')."
-)
-@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary as JSON.")
-def replay_command(input_path: str, out_path: str, preset: str, geometry_file: str | None,
-                   params_file: str | None, topic: str | None, as_json: bool) -> None:  # fmt: skip
-    """Run the 8 Hz TRCTL controller over a recorded sensor log (CSV, Parquet or MCAP) and write its
-    telemetry (paper Table 1 fields). Columns: see the trctl.replay module docstring or the user guide."""
-    from .logs import LogError, read_table, write_table
-
-    g = _geometry(preset, geometry_file)
-    try:
-        params = ControllerParams.load(params_file) if params_file else ControllerParams()
-    except ValueError as e:
-        raise click.ClickException(str(e)) from None
-    try:
-        if topic is None and input_path.lower().endswith(".mcap"):
-            try:
-                table = read_table(input_path, topic="sensors")
-            except LogError as e:
-                if "no topic" not in str(e):
-                    raise
-                table = read_table(input_path)
-        else:
-            table = read_table(input_path, topic=topic)
-        res = replay(table.columns, g, params)
-    except (LogError, ValueError) as e:
-        raise click.ClickException(f"{input_path}: {e}" if input_path not in str(e) else str(e)) from None
-    meta = {"source": str(input_path), "rover": g.name, "params": json.dumps(params.to_dict())}
-    try:
-        write_table(out_path, res.columns, metadata=meta, topic="telemetry")
-    except (LogError, ValueError, OSError) as e:
-        raise click.ClickException(f"{out_path}: {e}") from None
-    s = summary(res)
-    if as_json:
-        click.echo(json.dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))
-        return
-    msr = s["mean_speed_ratio"]
-    click.echo(
-        f"{input_path}: {s['samples']} samples -> {out_path}; TRCTL active {s['active_samples']}, "
-        f"mean speed ratio {'n/a' if msr is None else f'{msr:.3f}'}, "
-        f"odometry {s['odometry_m'] or 0.0:.2f} m, "
-        f"input faults {s['input_fault_samples']}, timeout {'yes' if s['timeout_fault'] else 'no'}, "
-        f"wheelie detections {s['wheelie_events']}"
-    )
-
-
 def synthetic_sensor_log(geom: RoverGeometry, n: int = 800, seed: int = 0) -> dict[str, np.ndarray]:
     """A sensor log for examples, tests and benchmarks (not a physical simulation; for that see
     ``trctl.sim``): 8 Hz, a 2 m arc, a turn in place and a straight 1 m step, with smooth suspension
     motion (the controller computes the rates from the angles) and sensor noise."""
-    from .ackermann import planar_rates
+    from ..core.ackermann import planar_rates
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 0.125

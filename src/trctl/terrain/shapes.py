@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -40,15 +39,15 @@ import numpy as np
 __all__ = [
     "Terrain",
     "Feature",
+    "FEATURE_KINDS",
     "Flat",
     "Plane",
     "Strip",
+    "STRIP_SHAPES",
     "Profile",
     "Composite",
-    "TERRAIN_NAMES",
-    "make",
-    "load",
-    "from_dict",
+    "finite_value",
+    "parse_bounds",
 ]
 
 Array = np.ndarray
@@ -79,7 +78,7 @@ def _arr(x: Any) -> Array:
     return np.asarray(x, dtype=float)
 
 
-def _finite(name: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+def finite_value(name: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
         raise ValueError(f"{name}: must be a number, got {v!r}")
     f = float(v)
@@ -92,9 +91,9 @@ def _finite(name: str, v: Any, *, positive: bool = False, nonneg: bool = False) 
     return f
 
 
-def _bounds(v: Any) -> tuple[float, float, float, float]:
+def parse_bounds(v: Any) -> tuple[float, float, float, float]:
     try:
-        b = tuple(_finite("bounds", x) for x in v)
+        b = tuple(finite_value("bounds", x) for x in v)
     except TypeError:
         raise ValueError(f"bounds: expected (xmin, xmax, ymin, ymax), got {v!r}") from None
     if len(b) != 4 or not (b[0] < b[1] and b[2] < b[3]):
@@ -117,8 +116,8 @@ class Terrain:
     kind: ClassVar[str] = "terrain"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "friction", _finite("friction", self.friction, nonneg=True))
-        object.__setattr__(self, "bounds", _bounds(self.bounds))
+        object.__setattr__(self, "friction", finite_value("friction", self.friction, nonneg=True))
+        object.__setattr__(self, "bounds", parse_bounds(self.bounds))
         if not isinstance(self.name, str):
             raise ValueError(f"name: must be a string, got {self.name!r}")
 
@@ -159,7 +158,7 @@ class Terrain:
         ``self.bounds``); ``h[j, i] = height(x[i], y[j])``."""
         if int(nx) < 2 or int(ny) < 2:
             raise ValueError(f"sample_grid: nx and ny must be >= 2, got {nx}, {ny}")
-        b = self.bounds if bounds is None else _bounds(bounds)
+        b = self.bounds if bounds is None else parse_bounds(bounds)
         xs = np.linspace(b[0], b[1], int(nx))
         ys = np.linspace(b[2], b[3], int(ny))
         X, Y = np.meshgrid(xs, ys)
@@ -222,24 +221,24 @@ class Feature:
         if self.kind not in FEATURE_KINDS:
             raise ValueError(f"feature kind: unknown {self.kind!r}; choose one of {FEATURE_KINDS}")
         try:
-            c = tuple(_finite("feature center", v) for v in self.center)
+            c = tuple(finite_value("feature center", v) for v in self.center)
         except TypeError:
             raise ValueError(f"feature center: expected (x, y), got {self.center!r}") from None
         if len(c) != 2:
             raise ValueError(f"feature center: expected (x, y), got {self.center!r}")
         object.__setattr__(self, "center", c)
-        object.__setattr__(self, "friction", _finite("feature friction", self.friction, nonneg=True))
+        object.__setattr__(self, "friction", finite_value("feature friction", self.friction, nonneg=True))
         if self.kind == "tile":
-            s = tuple(_finite("tile size", v, positive=True) for v in self.size)
+            s = tuple(finite_value("tile size", v, positive=True) for v in self.size)
             if len(s) != 2:
                 raise ValueError(f"tile size: expected (lx, ly), got {self.size!r}")
             object.__setattr__(self, "size", s)
             return
-        a = _finite(f"{self.kind} radius", self.radius, positive=True)
+        a = finite_value(f"{self.kind} radius", self.radius, positive=True)
         object.__setattr__(self, "radius", a)
         if self.kind == "hemisphere":
             object.__setattr__(self, "height", a)
-        H = _finite(f"{self.kind} height", self.height, positive=True)
+        H = finite_value(f"{self.kind} height", self.height, positive=True)
         if self.kind == "cap" and H > a:
             raise ValueError(f"cap height: must not exceed its base radius {a} (use a hemisphere), got {H}")
         object.__setattr__(self, "height", H)
@@ -309,7 +308,7 @@ class Flat(Terrain):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "elevation", _finite("elevation", self.elevation))
+        object.__setattr__(self, "elevation", finite_value("elevation", self.elevation))
 
     def height(self, x: Array, y: Array) -> Array:
         x, y = np.broadcast_arrays(_arr(x), _arr(y))
@@ -341,12 +340,12 @@ class Plane(Terrain):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        a = _finite("angle", self.angle)
+        a = finite_value("angle", self.angle)
         if not -math.radians(60) <= a <= math.radians(60):
             raise ValueError(f"angle: a slope must lie within +/-60 deg, got {math.degrees(a):.1f} deg")
         object.__setattr__(self, "angle", a)
-        object.__setattr__(self, "azimuth", _finite("azimuth", self.azimuth))
-        object.__setattr__(self, "origin", tuple(_finite("origin", v) for v in self.origin))
+        object.__setattr__(self, "azimuth", finite_value("azimuth", self.azimuth))
+        object.__setattr__(self, "origin", tuple(finite_value("origin", v) for v in self.origin))
 
     @property
     def _g(self) -> tuple[float, float]:
@@ -407,18 +406,18 @@ class Strip(Terrain):
         if self.shape not in STRIP_SHAPES:
             raise ValueError(f"shape: unknown {self.shape!r}; choose one of {STRIP_SHAPES}")
         for n in ("start", "rise", "y_center"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n)))
+            object.__setattr__(self, n, finite_value(n, getattr(self, n)))
         for n in ("length", "blend", "edge"):
-            object.__setattr__(self, n, _finite(n, getattr(self, n), positive=True))
-        object.__setattr__(self, "top", _finite("top", self.top, nonneg=True))
-        a = _finite("angle", self.angle)
+            object.__setattr__(self, n, finite_value(n, getattr(self, n), positive=True))
+        object.__setattr__(self, "top", finite_value("top", self.top, nonneg=True))
+        a = finite_value("angle", self.angle)
         if self.shape == "ramp" and not 0 < abs(a) < math.radians(60):
             raise ValueError(f"angle: a ramp needs 0 < |angle| < 60 deg, got {math.degrees(a):.2f} deg")
         object.__setattr__(self, "angle", a)
         if not isinstance(self.descend, bool):
             raise ValueError(f"descend: must be true or false, got {self.descend!r}")
         if self.width is not None:
-            w = _finite("width", self.width, positive=True)
+            w = finite_value("width", self.width, positive=True)
             if w <= self.edge:
                 raise ValueError(f"width: must exceed edge ({self.edge} m), got {w}")
             object.__setattr__(self, "width", w)
@@ -501,7 +500,7 @@ class Profile(Terrain):
     def __post_init__(self) -> None:
         super().__post_init__()
         try:
-            pts = tuple((_finite("points", p[0]), _finite("points", p[1])) for p in self.points)
+            pts = tuple((finite_value("points", p[0]), finite_value("points", p[1])) for p in self.points)
         except (TypeError, IndexError):
             raise ValueError(f"points: expected a list of (x, h) pairs, got {self.points!r}") from None
         if len(pts) < 2:
@@ -619,279 +618,3 @@ class Composite(Terrain):
                 x0, x1, y0, y1 = f.extent
                 mu = np.where((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1), f.friction, mu)
         return mu
-
-
-# --------------------------------------------------------------------------------------------- I/O
-_CLASSES: dict[str, type[Terrain]] = {c.kind: c for c in (Flat, Plane, Strip, Profile, Composite)}
-
-
-def from_dict(data: dict[str, Any], source: str = "terrain") -> Terrain:
-    """Build a terrain from ``to_dict()`` output (a ``kind`` key plus that class's fields); unknown
-    kinds and keys, and bad values, raise ``ValueError`` naming ``source``."""
-    if not isinstance(data, dict) or "kind" not in data:
-        raise ValueError(f"{source}: expected a table with a 'kind' key")
-    kind = data["kind"]
-    if kind not in _CLASSES:
-        raise ValueError(f"{source}: unknown terrain kind {kind!r}; choose one of {sorted(_CLASSES)}")
-    cls = _CLASSES[kind]
-    names = {f.name for f in fields(cls)}
-    kw = {k: v for k, v in data.items() if k != "kind"}
-    unknown = sorted(set(kw) - names)
-    if unknown:
-        raise ValueError(f"{source}: unknown key(s) {unknown} for kind {kind!r}; known: {sorted(names)}")
-    try:
-        if "bounds" in kw:
-            kw["bounds"] = tuple(kw["bounds"])
-        if kind == "composite":
-            kw["base"] = from_dict(kw.get("base", {"kind": "flat"}), f"{source}.base")
-            items = kw.get("items", [])
-            if not isinstance(items, list):
-                raise ValueError("items: expected a list of features")
-            kw["items"] = tuple(_feature(f) for f in items)
-        if kind == "profile" and "points" in kw:
-            kw["points"] = tuple(tuple(p) for p in kw["points"])
-        if kind == "plane" and "origin" in kw:
-            kw["origin"] = tuple(kw["origin"])
-        return cls(**kw)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{source}: {e}") from None
-
-
-def _feature(d: Any) -> Feature:
-    if not isinstance(d, dict):
-        raise ValueError(f"feature: expected a table, got {d!r}")
-    known = {f.name for f in fields(Feature)}
-    unknown = sorted(set(d) - known)
-    if unknown:
-        raise ValueError(f"feature: unknown key(s) {unknown}; known: {sorted(known)}")
-    kw = dict(d)
-    for k in ("center", "size"):
-        if k in kw:
-            kw[k] = tuple(kw[k])
-    return Feature(**kw)
-
-
-def load(path: str | Path) -> Terrain:
-    """Load a terrain from TOML (``.toml``) or JSON. The file holds either a ``[terrain]`` table or
-    its keys at top level; a named terrain may be given as ``{"make": "dome", ...params}`` (params as
-    for ``make``, with ``geometry`` a preset name)."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise ValueError(f"{p}: no such terrain file") from None
-    try:
-        data = tomllib.loads(text) if p.suffix.lower() == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(
-            f"{p}: not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'} ({e})"
-        ) from None
-    if isinstance(data, dict) and isinstance(data.get("terrain"), dict) and len(data) == 1:
-        data = data["terrain"]
-    if isinstance(data, dict) and "make" in data:
-        from .geometry import RoverGeometry
-
-        kw = dict(data)
-        name = kw.pop("make")
-        try:
-            geom = RoverGeometry.preset(kw.pop("geometry", "curiosity"))
-            return make(name, geom=geom, **kw)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"{p}: {e}") from None
-    return from_dict(data, source=str(p))
-
-
-# --------------------------------------------------------------------------------------------- named
-TERRAIN_NAMES = ("flat", "dome", "ramp", "slope", "bump", "step", "complex", "rocks", "profile")
-
-
-def _track(geom: Any, wheel: str | int) -> tuple[float, float]:
-    """(x, y) of a wheel's centre at the start pose (O at the origin, heading +x), user frame."""
-    from .geometry import WHEEL_NAMES
-
-    if isinstance(wheel, str):
-        key = wheel.strip().upper()
-        if key not in WHEEL_NAMES:
-            raise ValueError(f"wheel: unknown {wheel!r}; choose one of {list(WHEEL_NAMES)}")
-        i = WHEEL_NAMES.index(key)
-    else:
-        i = int(wheel)
-        if not 0 <= i < 6:
-            raise ValueError(f"wheel: index must be 0..5, got {wheel!r}")
-    p = geom.user_wheel_positions[i]
-    return float(p[0]), float(p[1])
-
-
-def _rover_box(geom: Any, length: float) -> tuple[float, float, float, float]:
-    p = geom.user_wheel_positions
-    m = 1.5 * geom.R_w + 0.5
-    return (
-        float(p[:, 0].min()) - m - max(0.0, -length),
-        float(p[:, 0].max()) + m + max(0.0, length),
-        float(p[:, 1].min()) - m,
-        float(p[:, 1].max()) + m,
-    )
-
-
-def _angle(params: dict[str, Any], default_deg: float) -> float:
-    if "angle_deg" in params:
-        if "angle" in params:
-            raise ValueError("give angle (rad) or angle_deg, not both")
-        return math.radians(_finite("angle_deg", params.pop("angle_deg")))
-    return _finite("angle", params.pop("angle", math.radians(default_deg)))
-
-
-def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: Any) -> Terrain:
-    """A named terrain placed for ``geom`` (default: the Curiosity preset) starting at the world origin.
-
-    - ``flat``: ``elevation``.
-    - ``dome``: the 15 cm hemisphere (``radius``) on ``wheel``'s track (default RF), its centre
-      ``ahead`` m (default 0.75; negative: behind, for backward drives) in x from the wheel's start.
-    - ``ramp``: 9 deg (``angle`` rad or ``angle_deg``) rigid ramp rising ``height`` (0.25 m), ``top``
-      plateau (1 m), ``descend`` (True), starting ``ahead`` m (0.5) in front of the front wheels.
-    - ``slope``: a plane of ``angle`` / ``angle_deg`` (default 20 deg), ``direction`` "up" (rises
-      ahead), "down" (falls ahead) or "across" (rises to the right; "across-left" to the left).
-    - ``bump``: speed bump ``height`` 0.1 m, base ``length`` 0.8 m, ``ahead`` 0.5 m in front of the
-      front wheels; across the whole path, or only under ``wheel`` (strip ``width`` 0.6 m) if given.
-    - ``step``: rounded step ``height`` 0.1 m over ``length`` 0.5 m, placed like the bump.
-    - ``complex``: the Fig. 9 course — ``n_tiles`` (18) flush tiles (``tile_size`` 0.6 m, friction 1)
-      at ``spacing`` (1 m) along the left and right wheel tracks, left/right symmetric, each with
-      embedded rocks (spherical caps, heights ``rock_heights`` 0.04-0.16 m) drawn from ``seed``.
-    - ``rocks``: ``n`` (40) embedded rocks (caps, or ``shape`` "smooth") of heights in
-      ``height_range`` (0.03, 0.15) m, uniformly over ``area`` (x0, x1, y0, y1), from ``seed``.
-    - ``profile``: ``points`` [(x, h), ...] (default: a 10 cm, 1 m long hump 1 m ahead).
-
-    Other keyword parameters (``friction``, ``bounds``, ``name``) go to the terrain itself.
-    """
-    from .geometry import RoverGeometry
-
-    g = RoverGeometry.preset("curiosity") if geom is None else geom
-    key = name.strip().lower()
-    if key not in TERRAIN_NAMES:
-        raise ValueError(f"terrain: unknown {name!r}; choose one of {list(TERRAIN_NAMES)}")
-    p = dict(params)
-    common = {k: p.pop(k) for k in ("friction", "name") if k in p}
-    common.setdefault("name", key)
-    bounds = p.pop("bounds", None)
-    front_x = float(g.user_wheel_positions[:, 0].max())
-
-    def done(
-        t_kw: dict[str, Any], cls: type[Terrain], length: float, cover: tuple[float, float] | None = None
-    ) -> Terrain:
-        b = _rover_box(g, length) if bounds is None else tuple(bounds)
-        if bounds is None and cover is not None:  # the feature must lie inside, ahead or behind
-            b = (min(b[0], cover[0] - 1.0), max(b[1], cover[1] + 1.0), b[2], b[3])
-        if p:
-            raise ValueError(f"terrain {key}: unknown parameter(s) {sorted(p)}")
-        return cls(**t_kw, **common, bounds=b)
-
-    if key == "flat":
-        return done({"elevation": p.pop("elevation", 0.0)}, Flat, 3.0)
-    if key == "slope":
-        ang = _angle(p, 20.0)
-        d = str(p.pop("direction", "up")).lower()
-        az = {"up": 0.0, "down": math.pi, "across": math.pi / 2, "across-left": -math.pi / 2}.get(d)
-        if az is None:
-            raise ValueError(f"direction: expected up, down, across or across-left, got {d!r}")
-        return done({"angle": ang, "azimuth": az}, Plane, 3.0)
-    if key == "dome":
-        wx, wy = _track(g, "RF" if wheel is None else wheel)
-        a = _finite("radius", p.pop("radius", 0.15), positive=True)
-        ahead = _finite("ahead", p.pop("ahead", 0.75))
-        feat = Feature(kind="hemisphere", center=(wx + ahead, wy), radius=a)
-        return done({"base": Flat(), "items": (feat,)}, Composite, abs(ahead) + a + 2.0)
-    if key in ("bump", "step", "ramp"):
-        ahead = _finite("ahead", p.pop("ahead", 0.5))
-        kw: dict[str, Any] = {"shape": key, "start": front_x + ahead}
-        if key == "ramp":
-            kw["angle"] = _angle(p, 9.0)
-            kw["rise"] = p.pop("height", 0.25)
-            for k in ("top", "blend", "descend"):
-                if k in p:
-                    kw[k] = p.pop(k)
-            span = kw["rise"] / math.tan(kw["angle"]) * 2 + kw.get("top", 1.0)
-        else:
-            kw["rise"] = p.pop("height", 0.1)
-            kw["length"] = p.pop("length", 0.8 if key == "bump" else 0.5)
-            span = kw["length"]
-        if wheel is not None:
-            kw["y_center"] = _track(g, wheel)[1]
-            kw["width"] = p.pop("width", 0.6)
-            if "edge" in p:
-                kw["edge"] = p.pop("edge")
-        return done(kw, Strip, ahead + span + 3.0, cover=(kw["start"], kw["start"] + span))
-    if key == "profile":
-        pts = p.pop(
-            "points", [(front_x + 1.0 + 0.1 * k, 0.1 * math.sin(math.pi * k / 10) ** 2) for k in range(11)]
-        )
-        return done({"points": tuple(tuple(q) for q in pts)}, Profile, 4.0)
-    if key == "complex":
-        return _complex(g, p, common, bounds)
-    return _rocks(g, p, common, bounds)
-
-
-def _complex(g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any) -> Terrain:
-    n_tiles = int(p.pop("n_tiles", 18))
-    if n_tiles < 2 or n_tiles % 2:
-        raise ValueError(f"n_tiles: must be an even number >= 2 (left and right), got {n_tiles}")
-    spacing = _finite("spacing", p.pop("spacing", 1.0), positive=True)
-    size = _finite("tile_size", p.pop("tile_size", 0.6), positive=True)
-    hmin, hmax = (_finite("rock_heights", v, positive=True) for v in p.pop("rock_heights", (0.04, 0.16)))
-    ahead = _finite("ahead", p.pop("ahead", 0.75))
-    tile_friction = _finite("tile_friction", p.pop("tile_friction", 1.0), nonneg=True)
-    rng = np.random.default_rng(int(p.pop("seed", 9)))
-    if p:
-        raise ValueError(f"terrain complex: unknown parameter(s) {sorted(p)}")
-    pos = g.user_wheel_positions
-    y_track = float(np.mean(np.abs(pos[:, 1])))  # between the front/rear and middle tracks
-    x0 = float(pos[:, 0].max()) + ahead + size / 2
-    items: list[Feature] = []
-    for k in range(n_tiles // 2):
-        xc = x0 + k * spacing
-        # the same rocks on both sides (mirrored in y), so yawing off course hits alike
-        n_rocks = int(rng.integers(1, 4))
-        rocks = []
-        for _ in range(n_rocks):
-            H = float(rng.uniform(hmin, hmax))
-            a = float(min(size / 2 * 0.9, H * rng.uniform(1.2, 2.0)))
-            dx = float(rng.uniform(-(size / 2 - a), size / 2 - a)) if a < size / 2 else 0.0
-            dy = float(rng.uniform(-(size / 2 - a), size / 2 - a)) if a < size / 2 else 0.0
-            rocks.append((dx, dy, a, min(H, a)))
-        for side in (-1.0, 1.0):
-            items.append(
-                Feature(kind="tile", center=(xc, side * y_track), size=(size, size), friction=tile_friction)
-            )
-            for dx, dy, a, H in rocks:
-                items.append(Feature(kind="cap", center=(xc + dx, side * (y_track + dy)), radius=a, height=H))
-    length = x0 + (n_tiles // 2) * spacing
-    b = _rover_box(g, length + 1.0) if bounds is None else tuple(bounds)
-    return Composite(base=Flat(), items=tuple(items), bounds=b, **common)
-
-
-def _rocks(g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any) -> Terrain:
-    n = int(p.pop("n", 40))
-    if n < 0:
-        raise ValueError(f"n: must be >= 0, got {n}")
-    hmin, hmax = (_finite("height_range", v, positive=True) for v in p.pop("height_range", (0.03, 0.15)))
-    if hmin > hmax:
-        raise ValueError("height_range: min must not exceed max")
-    shape = str(p.pop("shape", "cap"))
-    if shape not in ("cap", "smooth"):
-        raise ValueError(f"shape: expected cap or smooth, got {shape!r}")
-    pos = g.user_wheel_positions
-    xf, yw = float(pos[:, 0].max()), 1.6 * float(np.abs(pos[:, 1]).max())
-    default_area = (xf + 0.5, xf + 8.0, -yw, yw)
-    area = _bounds(p.pop("area", default_area))
-    rng = np.random.default_rng(int(p.pop("seed", 0)))
-    if p:
-        raise ValueError(f"terrain rocks: unknown parameter(s) {sorted(p)}")
-    H = rng.uniform(hmin, hmax, n)
-    a = H * rng.uniform(1.2, 2.5, n)
-    x = rng.uniform(area[0], area[1], n)
-    y = rng.uniform(area[2], area[3], n)
-    items = tuple(
-        Feature(kind=shape, center=(float(x[k]), float(y[k])), radius=float(a[k]), height=float(H[k]))
-        for k in range(n)
-    )
-    b = _rover_box(g, area[1] + 1.0) if bounds is None else tuple(bounds)
-    return Composite(base=Flat(), items=items, bounds=b, **common)

@@ -1,0 +1,103 @@
+"""``trctl kinematic``: settle the rover along a path (``trctl.sim.kinematic``), Fig. 7-style output."""
+
+from __future__ import annotations
+
+import math
+
+import click
+import numpy as np
+
+from ..core.state import DriveCommand
+from .options import load_geometry, with_geometry
+
+__all__ = ["kinematic"]
+
+
+@click.command(name="kinematic")
+@with_geometry
+@click.option(
+    "--terrain",
+    "terrain_name",
+    default="dome",
+    show_default=True,
+    help="Named terrain (flat, dome, ramp, slope, bump, step, complex, rocks, profile).",
+)
+@click.option(
+    "--terrain-file", type=click.Path(dir_okay=False), help="Terrain TOML/JSON (overrides --terrain)."
+)
+@click.option("--wheel", default=None, help="Wheel whose track carries the feature (dome default RF).")
+@click.option(
+    "--path",
+    "path_kind",
+    type=click.Choice(["straight", "arc", "turn"]),
+    default="straight",
+    show_default=True,
+)
+@click.option(
+    "--radius", type=float, default=5.0, show_default=True, help="Signed arc radius, m (--path arc)."
+)
+@click.option("--backward", is_flag=True, help="Drive backward (turn left for --path turn).")
+@click.option(
+    "--distance",
+    type=float,
+    default=2.0,
+    show_default=True,
+    help="Travel of O, m (for a turn: of the farthest wheel).",
+)
+@click.option("--spacing", type=float, default=1e-3, show_default=True, help="Settling interval, m.")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(dir_okay=False),
+    default="kinematic.parquet",
+    show_default=True,
+    help="Run table (.parquet, .csv or .mcap).",
+)
+@click.option(
+    "--png",
+    type=click.Path(dir_okay=False),
+    default="kinematic.png",
+    show_default=True,
+    help="Fig. 7-style figure (ideal rates beside the algorithm's).",
+)
+def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kind, radius, backward,
+              distance, spacing, out, png):  # fmt: skip
+    """Settle the rover along a path over a terrain (Sec. 2.8): ideal rates vs TRCTL's output."""
+    from .. import terrain as T
+    from ..analysis.plots import fig7
+    from ..sim.kinematic import simulate
+
+    g = load_geometry(preset, geometry_file)
+    d = -1 if backward else 1
+    cmd = {
+        "straight": DriveCommand(math.inf, d),
+        "arc": DriveCommand(radius, d),
+        "turn": DriveCommand(0.0, d),
+    }
+    try:
+        if path_kind == "arc" and (not math.isfinite(radius) or radius == 0):
+            raise ValueError("--radius: an arc needs a finite, non-zero radius")
+        kw = {} if wheel is None else {"wheel": wheel}
+        t = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g, **kw)
+        run = simulate(g, t, cmd[path_kind], distance=distance, spacing=spacing)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+    run.save(out)
+    fig7(run, png)
+    err = run.approximation_error()
+    ca, w = run.core_for_velocity()
+    ok = run.smooth & ~run.lifted.any(axis=1)
+    proof = float(
+        np.nanmax(np.abs(w.theta_dot[ok] - run.theta_dot_paper[ok]))
+        / np.nanmax(np.abs(run.theta_dot_paper[ok]))
+    )
+    click.echo(
+        f"{run.n} poses over {t.name or t.kind} ({g.name}); converged {run.converged.mean():.1%}, "
+        f"smooth {run.smooth.mean():.1%}, lifted wheel-samples {int(run.lifted.sum())}"
+    )
+    click.echo(f"Sec. 2.8 check (core fed the true velocity vs ideal): max relative error {proof:.2e}")
+    click.echo(
+        f"flat-ground approximation vs ideal: rate max {err.rate_max:.3f} / rms {err.rate_rms:.4f} "
+        f"of the cap (worst {err.worst_wheel}); contact angle max {err.eta_max_deg:.2f} deg"
+    )
+    click.echo(f"wrote {out} and {png}")
