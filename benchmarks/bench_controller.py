@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 
 from trctl import RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates  # noqa: E402
 from trctl.analysis.replay import replay, synthetic_sensor_log  # noqa: E402
-from trctl.control.controller import Controller, ControllerSample, DriveStep, _speed_ratio  # noqa: E402
+from trctl.control.controller import Controller, ControllerSample, DriveStep, scalar_speed_ratio  # noqa: E402
 from trctl.control.params import ControllerParams  # noqa: E402
 from trctl.core.sample import SampleSolver  # noqa: E402
 from trctl.io.logs import read_table, write_table  # noqa: E402
@@ -178,7 +178,7 @@ def speed_ratio_cost(g: RoverGeometry) -> None:
         speed_ratio(np.array([lc]), np.array([lr]))
     t1 = time.perf_counter()
     for _ in range(n):
-        _speed_ratio(lc, lr)
+        scalar_speed_ratio(lc, lr)
     t2 = time.perf_counter()
     print(f"[speed ratio, one cycle] trctl.io.telemetry.speed_ratio on (1, 6): {(t1 - t0) / n * 1e6:.1f} us; "
           f"scalar twin: {(t2 - t1) / n * 1e6:.1f} us")  # fmt: skip

@@ -16,7 +16,7 @@ from trctl.control.controller import (
     Controller,
     ControllerSample,
     DriveStep,
-    _speed_ratio,
+    scalar_speed_ratio,
     step_timeout,
 )
 from trctl.control.params import (
@@ -378,7 +378,7 @@ def test_scalar_speed_ratio_equals_telemetry_speed_ratio():
     ref[rng.random(ref.shape) < 0.1] = 0.0
     cmd[:50] = np.round(cmd[:50], 1)  # ties
     want = speed_ratio(cmd, ref)
-    got = np.array([_speed_ratio(list(a), list(b)) for a, b in zip(cmd, ref, strict=True)])
+    got = np.array([scalar_speed_ratio(list(a), list(b)) for a, b in zip(cmd, ref, strict=True)])
     np.testing.assert_array_equal(got, want)
 
 

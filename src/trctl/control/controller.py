@@ -41,7 +41,7 @@ backward difference of the angle, low-passed with a first-order filter ``est += 
 as given when finite.
 
 Speed: ``benchmarks/bench_controller.py`` measures ``step`` beside the bare one-sample core call; the
-speed ratio uses ``_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 3 us against
+speed ratio uses ``scalar_speed_ratio``, a scalar twin of ``trctl.telemetry.speed_ratio`` (about 3 us against
 40 us on a (1, 6) array), proven equal in the tests.
 """
 
@@ -222,7 +222,7 @@ def planar_reason(geom: RoverGeometry, step: DriveStep, params: ControllerParams
     return ""
 
 
-def _speed_ratio(td: list[float], ref: list[float]) -> float:
+def scalar_speed_ratio(td: list[float], ref: list[float]) -> float:
     """Sec. 4.3 for one sample, unclipped: per wheel |commanded| / |planar|, the slowest commanded wheel
     dropped (a zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.telemetry.speed_ratio`` (same tie and zero rules; checked in tests)."""
@@ -570,7 +570,7 @@ class Controller:
             pos_arr = np.array(pos_out)
         else:
             pos_out, pos_arr = _NAN6, _NAN6_ARRAY.copy()  # a copy: faster than np.array of a list
-        sr = _speed_ratio(td, ack) if driving else 0.0
+        sr = scalar_speed_ratio(td, ack) if driving else 0.0
         fault = "; ".join(faults)
         rec = self._record(
             t, s, active, algorithm, sr, (bd, r1d, r2d), wheelie, omega, roll, pitch, yaw, eta, td, ack,

@@ -15,16 +15,14 @@ from functools import lru_cache
 
 import numpy as np
 
+from .tolerances import CAP_TOL, PSI_MAX, SINGULAR
+
 try:
     from numba import njit
 except ImportError:  # pragma: no cover - numba is a declared dependency; keep the numpy path usable
     njit = None
 
 AVAILABLE = njit is not None
-
-_PSI_MAX = math.pi / 2 - 1e-3
-_SINGULAR = 1e-9
-_CAP_TOL = 1e-12
 
 
 def _jit(f):
@@ -68,7 +66,7 @@ def _wheel_setup(i, j, omega, beta_dot, rho_dot, psi, L, lim, ok, okl, okr, cb, 
     left = j % 2 == 0
     sgn = 1.0 if left else -1.0
     p = psi[i, j]
-    ok = ok and _finite(p) and abs(p) < _PSI_MAX
+    ok = ok and _finite(p) and abs(p) < PSI_MAX
     rd = 0.0
     # rocker pitch sgn*beta: cos is even, sin odd
     cr = cb
@@ -170,8 +168,8 @@ def rates_kernel(
     valid = np.empty(6, dtype=np.bool_)
     td = np.empty(6)
     want = direction if straight else direction * (1.0 if radius > 0 else -1.0)
-    sing = _SINGULAR * (1.0 if straight else max(1.0, abs(radius)))
-    lim_cap = cap * (1.0 + _CAP_TOL)
+    sing = SINGULAR * (1.0 if straight else max(1.0, abs(radius)))
+    lim_cap = cap * (1.0 + CAP_TOL)
     pk = 0
     for j in range(6):
         if abs(planar_td[j]) > abs(planar_td[pk]):
@@ -312,9 +310,9 @@ def rates_kernel(
 @lru_cache(maxsize=64)
 def link_table(geom) -> tuple[np.ndarray, np.ndarray]:
     """The constant arrays the kernels take for a geometry (see ``_wheel_setup``)."""
-    from .kinematics import _links
+    from .kinematics import links
 
-    Lk = _links(geom)
+    Lk = links(geom)
     L = np.ascontiguousarray(np.stack([Lk.db_x, Lk.db_z, Lk.dw_x, Lk.dw_y, Lk.dw_z]))
     lim = np.array([Lk.Dx, Lk.Dz, geom.beta_limit, geom.rho_limit, geom.rate_limit])
     return L, lim

@@ -34,7 +34,7 @@ class PlanarRates:
 
 
 @lru_cache(maxsize=256)
-def _planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
+def planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     """Planar rates in the internal frame; cached (the controller asks for the same command every
     cycle), so the arrays are read-only."""
     res = _planar_uncached(geom, cmd)
@@ -44,9 +44,9 @@ def _planar_internal(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
 
 
 @lru_cache(maxsize=256)
-def _rolling_sense(geom: RoverGeometry, cmd: DriveCommand) -> np.ndarray:
+def rolling_sense(geom: RoverGeometry, cmd: DriveCommand) -> np.ndarray:
     """Sign of each wheel's planar rate, internal frame: the sense TRCTL may not reverse (rule 1)."""
-    s = np.sign(_planar_internal(geom, cmd).theta_dot)
+    s = np.sign(planar_internal(geom, cmd).theta_dot)
     s.flags.writeable = False
     return s
 
@@ -76,7 +76,7 @@ def _planar_uncached(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
 def check_steering(geom: RoverGeometry, cmd: DriveCommand) -> None:
     """Raise ``ValueError`` if ``cmd`` needs steering beyond the rover's (``geom.steer_limit``, fixed
     middle wheels). Check a command before it is driven; the control loop never raises."""
-    psi = _planar_internal(geom, frames.cmd_in(geom, cmd)).psi
+    psi = planar_internal(geom, frames.cmd_in(geom, cmd)).psi
     radius = cmd.radius
     fixed = ~geom.steerable_mask
     bad_fixed = fixed & (np.abs(psi) > 1e-12)
@@ -97,7 +97,7 @@ def planar_rates(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     steering is returned whatever the rover's steering range; ``check_steering`` tells whether it
     can be driven.
     """
-    res = _planar_internal(geom, frames.cmd_in(geom, cmd))
+    res = planar_internal(geom, frames.cmd_in(geom, cmd))
     if not geom.reversed:
         return res
     return PlanarRates(

@@ -8,22 +8,21 @@ approximation of the body velocity (eqs 10-15); the verification entry point tak
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _kernel, frames
-from .ackermann import _planar_internal
+from .ackermann import planar_internal
 from .geometry import RoverGeometry
 from .kinematics import ON_BOGIE, SIDE, chain, contact_axes, known_motion, wheel_velocity
 from .state import DriveCommand, RoverState
+from .tolerances import PSI_MAX
 
 __all__ = ["ContactAngles", "contact_angles", "contact_angles_for_velocity", "input_valid"]
 
 #: Below this fraction of R_w * theta_dot_max the wheel-frame speed gives no usable direction.
 MIN_SPEED_FRACTION = 1e-3
-_PSI_MAX = math.pi / 2 - 1e-3
 
 
 @dataclass(frozen=True)
@@ -49,7 +48,7 @@ def input_valid(geom: RoverGeometry, s: RoverState) -> np.ndarray:
         common = (np.abs(s.omega) <= w).all(axis=1) & (np.abs(s.beta_dot) <= w)
         common &= np.abs(s.beta) <= geom.beta_limit
         side = (np.abs(s.rho_dot) <= w) & (np.abs(s.rho) <= geom.rho_limit)
-        psi_ok = np.isfinite(s.psi) & (np.abs(s.psi) < _PSI_MAX)
+        psi_ok = np.isfinite(s.psi) & (np.abs(s.psi) < PSI_MAX)
     side_of_wheel = np.where(SIDE > 0, 0, 1)
     per_wheel = np.where(ON_BOGIE, side[:, side_of_wheel], True)
     return common[:, None] & per_wheel & psi_ok
@@ -136,7 +135,7 @@ def contact_angles(
     last good estimate).
     """
     s = frames.state_in(geom, state)
-    xdot0 = _planar_internal(geom, frames.cmd_in(geom, cmd)).xdot
+    xdot0 = planar_internal(geom, frames.cmd_in(geom, cmd)).xdot
     v = np.zeros((s.n, 3))
     v[:, 0] = xdot0
     ms = MIN_SPEED_FRACTION * geom.R_w * cmd.cap(geom.theta_dot_max) if min_speed is None else min_speed

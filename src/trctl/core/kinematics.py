@@ -28,7 +28,7 @@ ON_BOGIE = np.array([False, False, True, True, True, True])
 
 
 @dataclass(frozen=True)
-class _Links:
+class Links:
     """Per-wheel constant lever arms in link frames (conventions §5)."""
 
     Dx: float
@@ -41,7 +41,7 @@ class _Links:
 
 
 @lru_cache(maxsize=64)
-def _links(geom: RoverGeometry) -> _Links:
+def links(geom: RoverGeometry) -> Links:
     g = geom
     c, s = np.cos, np.sin
     db_x = np.where(ON_BOGIE, -g.l_db * c(g.kappa2), 0.0)
@@ -51,7 +51,7 @@ def _links(geom: RoverGeometry) -> _Links:
     dw_y = -SIDE * np.array([g.Y_of, g.Y_of, g.Y_om, g.Y_om, g.Y_or, g.Y_or])
     for a in (db_x, db_z, dw_x, dw_y, dw_z):
         a.flags.writeable = False
-    return _Links(g.X_od, g.Z_od, db_x, db_z, dw_x, dw_y, dw_z)
+    return Links(g.X_od, g.Z_od, db_x, db_z, dw_x, dw_y, dw_z)
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def link_pitch(beta: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def chain(geom: RoverGeometry, beta: np.ndarray, rho: np.ndarray) -> Chain:
     """Positions of the six wheel centres for rocker angles ``beta`` (N,) and bogie angles ``rho``
     (N, 2) (paper eqs 25-33 with the rotations read as in conventions §3)."""
-    L = _links(geom)
+    L = links(geom)
     rocker, alpha = link_pitch(beta, rho)
     cr, sr = np.cos(rocker), np.sin(rocker)
     ca, sa = np.cos(alpha), np.sin(alpha)

@@ -31,17 +31,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _kernel, frames
-from .ackermann import _planar_internal, _rolling_sense
+from .ackermann import planar_internal, rolling_sense
 from .contact import input_valid, sanitized
 from .geometry import RoverGeometry
 from .kinematics import Rows, chain, known_motion, rows
 from .state import DriveCommand, RoverState
+from .tolerances import CAP_TOL, SINGULAR
 
 __all__ = ["WheelRates", "wheel_rates", "wheel_rates_for_velocity"]
 
 _CHUNK = 8192  # samples per block: keeps the (block, 6) temporaries in cache
-_SINGULAR = 1e-9
-_CAP_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -96,19 +95,19 @@ def _solve_candidates(
             xdot = r * wz
             key, want = wz, cmd.direction * math.copysign(1.0, r)
             scale = max(1.0, abs(r))
-    valid = (np.abs(det) > _SINGULAR * scale) & (np.sign(key) == want) & np.isfinite(key)
+    valid = (np.abs(det) > SINGULAR * scale) & (np.sign(key) == want) & np.isfinite(key)
     valid &= np.isfinite(zdot) & (sigma != 0)
     return xdot, zdot, wz, valid
 
 
 def _rates_kernel(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
-    planar = _planar_internal(geom, cmd)
+    planar = planar_internal(geom, cmd)
     L, lim = _kernel.link_table(geom)
     out = _kernel.rates_kernel(
         s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(eta, dtype=float),
         L, lim, geom.R_w, cmd.cap(geom.theta_dot_max), cmd.is_straight,
         0.0 if cmd.is_straight else cmd.radius, float(cmd.direction),
-        _rolling_sense(geom, cmd), planar.theta_dot, planar.xdot, planar.omega_z,
+        rolling_sense(geom, cmd), planar.theta_dot, planar.xdot, planar.omega_z,
     )  # fmt: skip
     return WheelRates(*out)
 
@@ -118,12 +117,12 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
     n = s.n
     cap = cmd.cap(geom.theta_dot_max)
     Rw = geom.R_w
-    planar = _planar_internal(geom, cmd)
+    planar = planar_internal(geom, cmd)
     ok_in = input_valid(geom, s)
     eta_bad = ~np.isfinite(eta) | (np.abs(np.nan_to_num(eta)) >= math.pi / 2)
     eta0 = np.where(eta_bad, 0.0, eta)
     R = _rows_for(geom, sanitized(s), eta0)
-    sigma = np.broadcast_to(_rolling_sense(geom, cmd), (n, 6))
+    sigma = np.broadcast_to(rolling_sense(geom, cmd), (n, 6))
     xk, zk, wk, valid = _solve_candidates(R, cmd, sigma, cap, Rw)
     key = np.abs(wk if not cmd.is_straight else xk)
     rows_n = np.arange(n)
@@ -133,7 +132,7 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
     any_valid = valid.any(axis=1)
     xd, zd, wz = xk[rows_n, k], zk[rows_n, k], wk[rows_n, k]
     td = R.rate_times_rw(xd[:, None], 0.0, zd[:, None], wz[:, None]) / Rw
-    over = any_valid & (np.abs(td).max(axis=1) > cap * (1 + _CAP_TOL))
+    over = any_valid & (np.abs(td).max(axis=1) > cap * (1 + CAP_TOL))
     if over.any():  # rule 2: look at the other candidates of those samples only
         i = np.flatnonzero(over)
         Ri = [getattr(R, f)[i] for f in ("P", "Q", "S", "q")]
@@ -143,7 +142,7 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
             + Ri[2][:, None, :] * wk[i][:, :, None]
             + Ri[3][:, None, :]
         ) / Rw  # (n_over, candidate, wheel)
-        feasible = valid[i] & (np.abs(all_td).max(axis=2) <= cap * (1 + _CAP_TOL))
+        feasible = valid[i] & (np.abs(all_td).max(axis=2) <= cap * (1 + CAP_TOL))
         has = feasible.any(axis=1)
         kf = np.argmin(np.where(feasible, key[i], np.inf), axis=1)
         j = i[has]
@@ -176,7 +175,7 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
 
 
 def _turn_in_place(geom: RoverGeometry, n: int, cmd: DriveCommand) -> WheelRates:
-    p = _planar_internal(geom, cmd)
+    p = planar_internal(geom, cmd)
     return WheelRates(
         theta_dot=np.tile(p.theta_dot, (n, 1)),
         xdot=np.full(n, p.xdot),

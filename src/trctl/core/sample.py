@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _kernel, frames
-from .ackermann import _planar_internal, _rolling_sense
+from .ackermann import planar_internal, rolling_sense
 from .contact import MIN_SPEED_FRACTION, contact_angles
 from .geometry import RoverGeometry
 from .rates import wheel_rates
@@ -124,8 +124,8 @@ class SampleSolver:
                 self._v[0, 0] = 0.0
             else:
                 ci = frames.cmd_in(g, cmd)
-                pl = _planar_internal(g, ci)
-                self._per_cmd = (ci, pl, _rolling_sense(g, ci), cmd.cap(g.theta_dot_max))
+                pl = planar_internal(g, ci)
+                self._per_cmd = (ci, pl, rolling_sense(g, ci), cmd.cap(g.theta_dot_max))
                 self._v[0, 0] = pl.xdot  # the flat-ground velocity of O (eqs 10-12)
             self._cmd = cmd
         return self._per_cmd

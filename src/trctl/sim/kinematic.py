@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from ..core import frames
-from ..core.ackermann import _planar_internal
+from ..core.ackermann import planar_internal
 from ..core.contact import ContactAngles, contact_angles, contact_angles_for_velocity
 from ..core.geometry import WHEEL_NAMES, RoverGeometry
 from ..core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
@@ -52,7 +52,7 @@ from .settle import Rig, Settled, rotation, settle
 __all__ = ["KinematicRun", "simulate", "path_poses", "fd_derivative", "ApproximationError"]
 
 FD_ORDER = 4
-_PAD = 2  # samples beyond each end for the 5-point stencil
+FD_PAD = 2  # samples beyond each end for the 5-point stencil
 
 
 def fd_derivative(f: np.ndarray, dt: float) -> np.ndarray:
@@ -74,7 +74,7 @@ def path_poses(
     """World (x, y, yaw) of O in the **user** frame at sample indices ``k`` (conventions §6, §10: O
     starts at the origin heading +x), the distance travelled ``s`` (of O; for a turn in place, of the
     farthest wheel) and the time ``t`` at the planar baseline's speed."""
-    p = _planar_internal(geom, frames.cmd_in(geom, cmd))
+    p = planar_internal(geom, frames.cmd_in(geom, cmd))
     s = k * spacing
     if cmd.is_turn_in_place:
         far = float(np.hypot(geom.wheel_positions[:, 0], geom.wheel_positions[:, 1]).max())
@@ -284,10 +284,10 @@ def simulate(
     n = int(math.floor(distance / spacing + 1e-9)) + 1
     if n < 2:
         raise ValueError(f"distance: {distance} m is shorter than one spacing ({spacing} m)")
-    k = np.arange(-_PAD, n + _PAD, dtype=float)
+    k = np.arange(-FD_PAD, n + FD_PAD, dtype=float)
     x, y, yaw_u, s, t = path_poses(geom, cmd, k, spacing)
     ci = frames.cmd_in(geom, cmd)
-    planar = _planar_internal(geom, ci)
+    planar = planar_internal(geom, ci)
     psi_i = planar.psi
     yaw_i = frames.yaw_in(geom, yaw_u)
     res = settle(geom, terrain, psi_i, x, y, yaw_i)
@@ -331,7 +331,7 @@ def _signals(
     u, _ = rig.rim(ca, sa, res.phi)
     C = Aw + rig.Rw * np.einsum("nij,nwj->nwi", R, u)
 
-    sl = slice(_PAD, -_PAD)
+    sl = slice(FD_PAD, -FD_PAD)
     dR = fd_derivative(R, dt)
     omega = _vee(np.einsum("nji,njk->nik", R[sl], dR))  # R^T dR = [omega]x, body axes
     v_body = np.einsum("nji,nj->ni", R[sl], fd_derivative(p, dt))

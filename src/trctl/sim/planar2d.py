@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import frames
-from ..core.ackermann import _planar_internal
+from ..core.ackermann import planar_internal
 from ..core.geometry import RoverGeometry
 from ..core.state import DriveCommand, RoverState
 from ..terrain import Terrain
-from .kinematic import _PAD, fd_derivative, path_poses
+from .kinematic import FD_PAD, fd_derivative, path_poses
 from .settle import Rig
 
 __all__ = ["PlanarRun", "simulate_2d"]
@@ -91,7 +91,7 @@ def simulate_2d(
     if not (math.isfinite(distance) and distance >= spacing):
         raise ValueError(f"distance: must be finite and >= spacing, got {distance!r}")
     n = int(math.floor(distance / spacing + 1e-9)) + 1
-    k = np.arange(-_PAD, n + _PAD, dtype=float)
+    k = np.arange(-FD_PAD, n + FD_PAD, dtype=float)
     xu, _, _, s, t = path_poses(geom, cmd, k, spacing)
     rev = geom.reversed
     xo = -xu if rev else xu  # internal x axis points the other way for a reversed rover (§9)
@@ -158,7 +158,7 @@ def simulate_2d(
     Az = z[:, None] - s_ * A[..., 0] + c * A[..., 2]
     _, _, _, _, hp = _offset(tr, X[:, 3:6], Rw)
     dt = float(t[1] - t[0])
-    sl = slice(_PAD, -_PAD)
+    sl = slice(FD_PAD, -FD_PAD)
     vx, vz = fd_derivative(Ax, dt), fd_derivative(Az, dt)
     N = np.sqrt(1.0 + hp[sl] ** 2)
     Vt = (vx - vz * hp[sl]) / N  # along t = (1, -h') / N (x forward, z down)
@@ -174,7 +174,7 @@ def simulate_2d(
     cth, sth = np.cos(th[sl]), np.sin(th[sl])
     v_body = np.stack([cth * vxo - sth * vzo, np.zeros_like(vxo), sth * vxo + cth * vzo], axis=1)
     nn = vxo.size
-    psi = _planar_internal(geom, frames.cmd_in(geom, cmd)).psi
+    psi = planar_internal(geom, frames.cmd_in(geom, cmd)).psi
     st = RoverState(
         omega=np.stack([np.zeros(nn), thd, np.zeros(nn)], 1), beta=np.zeros(nn), beta_dot=np.zeros(nn),
         rho=np.stack([rho[sl]] * 2, 1), rho_dot=np.stack([rd, rd], 1), psi=np.broadcast_to(psi, (nn, 6)),
