@@ -57,6 +57,7 @@ import numpy as np
 from ..core import frames
 from ..core.ackermann import check_steering, planar_rates
 from ..core.geometry import RoverGeometry
+from ..core.rotations import world_rates
 from ..core.sample import SampleSolver
 from ..core.state import DriveCommand
 from ..io.telemetry import FIELDS, empty_record, wheel_fields
@@ -238,20 +239,6 @@ def scalar_speed_ratio(td: list[float], ref: list[float]) -> float:
     del ratios[slowness.index(min(slowness))]  # the first of equally slow wheels, like a stable sort
     ratios.sort()
     return ratios[2]
-
-
-def _world_rates(omega: Sequence[float], roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
-    """wd R_bd omega with wd R_bd = R_z(yaw) R_y(pitch) R_x(roll) (conventions §10); NaN when an
-    attitude angle is not finite."""
-    if not (roll + pitch + yaw) * 0.0 == 0.0:
-        return _NAN, _NAN, _NAN
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    x, y, z = omega
-    y1, z1 = cr * y - sr * z, sr * y + cr * z  # R_x
-    x2, z2 = cp * x + sp * z1, -sp * x + cp * z1  # R_y
-    return cy * x2 - sy * y1, sy * x2 + cy * y1, z2  # R_z
 
 
 # ---------------------------------------------------------------------------------------------- telemetry
@@ -602,7 +589,7 @@ class Controller:
         values in trctl's wheel order), written by name into a copy of the template."""
         P = self.params
         if P.telem_mode == TelemMode.WORLD:
-            world, rover = _world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
+            world, rover = world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
         else:
             world, rover = (_NAN, _NAN, _NAN), omega
         cm = 100.0 * self.geom.R_w

@@ -45,9 +45,10 @@ from ..core.ackermann import planar_internal
 from ..core.contact import ContactAngles, contact_angles, contact_angles_for_velocity
 from ..core.geometry import WHEEL_NAMES, RoverGeometry
 from ..core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
+from ..core.rotations import rotation_zyx
 from ..core.state import DriveCommand, RoverState
 from ..terrain import Terrain
-from .settle import Rig, Settled, rotation, settle
+from .settle import Rig, Settled, settle
 
 __all__ = ["KinematicRun", "simulate", "path_poses", "fd_derivative", "ApproximationError"]
 
@@ -311,7 +312,7 @@ def _signals(
 ) -> KinematicRun:
     q = res.q
     rig = Rig.of(geom, psi_i)
-    R = rotation(q[:, 1], q[:, 2], yaw_i)
+    R = rotation_zyx(q[:, 1], q[:, 2], yaw_i)
     p = np.stack([x, y, q[:, 0]], axis=-1)
     _, alpha, ca, sa, _, A = rig.links(q[:, 3], q[:, 4:6])
     Aw = p[:, None, :] + np.einsum("nij,nwj->nwi", R, A)

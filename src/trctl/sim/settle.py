@@ -39,9 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.geometry import RoverGeometry
+from ..core.rotations import rotate_y, rotation_zyx
 from ..terrain import Terrain
 
-__all__ = ["Settled", "Rig", "settle", "rotation"]
+__all__ = ["Settled", "Rig", "settle"]
 
 N_RIM = 49  #: rim samples over the lower half wheel for the global contact search
 _SIDE = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
@@ -50,29 +51,6 @@ _RHO_OF = np.array([0, 1, 0, 1, 0, 1])  # which rho (left 0, right 1) moves each
 _TOL_R = 1e-13  # m: contact residual
 _TOL_Q = 1e-12  # m or rad: last Newton step
 _MAX_STEP = np.array([0.05, 0.1, 0.1, 0.1, 0.1, 0.1])  # per-iteration step bound (m, rad)
-
-
-def rotation(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """``wd R_bd = R_z(yaw) R_y(pitch) R_x(roll)`` (conventions §10), shape (N, 3, 3)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    R = np.empty((*np.shape(roll), 3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
-    return R
-
-
-def _ry(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R_y(a) v for v (..., 3) (conventions §3: (c x + s z, y, -s x + c z))."""
-    return np.stack([c * v[..., 0] + s * v[..., 2], v[..., 1], -s * v[..., 0] + c * v[..., 2]], axis=-1)
 
 
 def _ey_cross(v: np.ndarray) -> np.ndarray:
@@ -120,8 +98,8 @@ class Rig:
         ar = beta[:, None] * _SIDE
         alpha = ar + np.where(_ON_BOGIE, rho[:, _RHO_OF], 0.0)
         ca, sa = np.cos(alpha), np.sin(alpha)
-        B = self.D + _ry(np.cos(ar), np.sin(ar), np.broadcast_to(self.db, (*ar.shape, 3)))
-        A = B + _ry(ca, sa, np.broadcast_to(self.off, (*ar.shape, 3)))
+        B = self.D + rotate_y(np.cos(ar), np.sin(ar), np.broadcast_to(self.db, (*ar.shape, 3)))
+        A = B + rotate_y(ca, sa, np.broadcast_to(self.off, (*ar.shape, 3)))
         return ar, alpha, ca, sa, B, A
 
     def rim(self, ca: np.ndarray, sa: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -135,7 +113,7 @@ class Rig:
         cf, sf = np.cos(phi), np.sin(phi)
         u = np.stack([cp * sf, sp * sf, cf], axis=-1)
         du = np.stack([cp * cf, sp * cf, -sf], axis=-1)
-        return _ry(ca, sa, u), _ry(ca, sa, du)
+        return rotate_y(ca, sa, u), rotate_y(ca, sa, du)
 
 
 @dataclass(frozen=True)
@@ -165,7 +143,7 @@ class _Problem:
         return _Problem(self.rig, self.t, self.x[idx], self.y[idx], self.yaw[idx])
 
     def frame(self, q: np.ndarray) -> tuple[np.ndarray, ...]:
-        R = rotation(q[:, 1], q[:, 2], self.yaw)
+        R = rotation_zyx(q[:, 1], q[:, 2], self.yaw)
         p = np.stack([self.x, self.y, q[:, 0]], axis=-1)
         return (R, p, *self.rig.links(q[:, 3], q[:, 4:6]))
 
@@ -241,7 +219,7 @@ class _Problem:
             ],
             axis=-1,
         )
-        Rzy = rotation(np.zeros(n), self._pitch, self.yaw)
+        Rzy = rotation_zyx(np.zeros(n), self._pitch, self.yaw)
         J[:, :, 2] = dc(_mv(Rzy, _ey_cross(Rxb)))
         J[:, :, 3] = dc(_mv(R, _SIDE[:, None] * _ey_cross(b - rig.D)))
         d_rho = _mv(R, _ey_cross(b - B)) * _ON_BOGIE[:, None]

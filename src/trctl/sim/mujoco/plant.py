@@ -44,6 +44,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ...core.geometry import RoverGeometry
+from ...core.rotations import euler_zyx, quat_to_matrix
 
 __all__ = [
     "C_MJ",
@@ -82,14 +83,6 @@ from_mujoco = to_mujoco
 def rotation_from_mujoco(R_mj: np.ndarray) -> np.ndarray:
     """``wd R_bd`` in trctl axes from MuJoCo's world-from-body rotation ``(..., 3, 3)``: ``C R C``."""
     return C_MJ @ np.asarray(R_mj, dtype=float) @ C_MJ
-
-
-def euler_zyx(R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Roll, pitch, yaw of ``wd R_bd = R_z(yaw) R_y(pitch) R_x(roll)`` (conventions §10)."""
-    pitch = -np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))
-    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
-    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
-    return roll, pitch, yaw
 
 
 # ---------------------------------------------------------------------------------------------- config
@@ -679,27 +672,11 @@ R_CHASSIS = 63
 RAW_WIDTH = 64
 
 
-def _quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """(N, 4) unit quaternions (w, x, y, z) to (N, 3, 3) rotation matrices."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty((q.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
-
-
 def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
     """Raw samples (N, ``RAW_WIDTH``) to trctl frames, vectorised over N (see ``Plant.decode``)."""
     raw = np.asarray(raw, dtype=float).reshape(-1, RAW_WIDTH)
     qr, vr = raw[:, R_QROOT], raw[:, R_VROOT]
-    R = rotation_from_mujoco(_quat_to_mat(qr[:, 3:7]))  # wd R_bd, trctl axes (C R C)
+    R = rotation_from_mujoco(quat_to_matrix(qr[:, 3:7]))  # wd R_bd, trctl axes (C R C)
     roll, pitch, yaw = euler_zyx(R)
     v_world = from_mujoco(vr[:, 0:3])
     torque = raw[:, R_TORQ]
