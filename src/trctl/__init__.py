@@ -18,8 +18,9 @@ from .core.contact import ContactAngles, contact_angles, contact_angles_for_velo
 from .core.geometry import WHEEL_NAMES, RoverGeometry, Wheel
 from .core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
 from .core.state import DriveCommand, RoverState
+from .core.version import VERSION
 
-__version__ = "0.1.0"
+__version__ = VERSION
 
 __all__ = [
     "ContactAngles",
@@ -40,4 +41,5 @@ __all__ = [
     "planar_rates",
     "wheel_rates",
     "wheel_rates_for_velocity",
+    "__version__",
 ]

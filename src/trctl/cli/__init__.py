@@ -35,6 +35,17 @@ class _LazyGroup(click.Group):
             return cmd
         return super().get_command(ctx, name)
 
+    def invoke(self, ctx: click.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except (ImportError, ModuleNotFoundError) as e:
+            from ..core.optional import missing_extra
+
+            msg = missing_extra(e)
+            if msg is None:
+                raise
+            raise click.ClickException(msg) from None
+
 
 @click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="trctl")

@@ -359,11 +359,11 @@ def _log_times(cols: dict[str, np.ndarray], n: int) -> np.ndarray:
 def _write_mcap(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str, str], topic: str) -> None:
     from mcap.writer import Writer
 
-    from .. import __version__
+    from ..core.version import VERSION
 
     n = len(next(iter(cols.values()))) if cols else 0
     w = Writer(f)
-    w.start(profile="", library=f"trctl {__version__}")
+    w.start(profile="", library=f"trctl {VERSION}")
     sid = w.register_schema("trctl.telemetry", "jsonschema", json.dumps(_mcap_schema(cols)).encode())
     cid = w.register_channel(topic, "json", sid)
     w.add_metadata(_MCAP_META, metadata)
