@@ -16,10 +16,14 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.geometry import WHEEL_NAMES
+
+if TYPE_CHECKING:
+    from ..sim.drive import DriveResult
 
 __all__ = [
     "GROUPS",
@@ -228,7 +232,8 @@ def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_sc
         from tqdm import tqdm
 
         bar = tqdm(total=round(total, 2), unit="m", desc=f"{scenario} x{runs} off/on", leave=False)
-    off, on = [], []
+    off: list[DriveResult] = []
+    on: list[DriveResult] = []
     for k in range(runs):
         for flag, acc in ((False, off), (True, on)):
             r, _ = run_scenario(sc, geom=g, plant=plant, trctl=flag, run=k, length_scale=length_scale,

@@ -105,7 +105,7 @@ def replay(
     n = len(np.asarray(columns["time"]))
     if n == 0:
         raise ValueError("sensor log has no rows")
-    L = {c: _col(columns, c, n) for c in SENSOR_COLUMNS}
+    L: dict[str, list[float]] = {c: _col(columns, c, n) for c in SENSOR_COLUMNS}
     nan = [math.nan] * n
     for c in OPTIONAL_COLUMNS:
         L[c] = _col(columns, c, n) if c in columns else nan
@@ -115,7 +115,7 @@ def replay(
     rho = list(zip(L["bogie_l"], L["bogie_r"], strict=True))
     rho_dot = list(zip(L["bogie_l_rate"], L["bogie_r_rate"], strict=True))
 
-    c = Controller(geom, params)
+    ctl = Controller(geom, params)
     steps: dict[tuple[float, float, float], DriveStep | _RejectedStep | None] = {}
     records = []
     t0 = time.perf_counter()
@@ -124,7 +124,7 @@ def replay(
         if key not in steps:
             steps[key] = _step_of(*key)
         records.append(
-            c.step(
+            ctl.step(
                 ControllerSample(
                     time=L["time"][i], omega=omega[i], roll=L["roll"][i], pitch=L["pitch"][i],
                     yaw=L["yaw"][i], beta=L["differential"][i], rho=rho[i],
@@ -134,7 +134,7 @@ def replay(
             ).telemetry
         )  # fmt: skip
     seconds = time.perf_counter() - t0
-    return ReplayResult(records_to_columns(records), n, c.internal_errors, seconds)
+    return ReplayResult(records_to_columns(records), n, ctl.internal_errors, seconds)
 
 
 def _step_of(sid: float, length: float, dh: float) -> DriveStep | _RejectedStep | None:

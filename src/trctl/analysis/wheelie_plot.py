@@ -12,8 +12,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..sim.drive import DriveResult
 
 __all__ = ["WHEELIE_CASES", "plot_time_history", "plot_wheelie_case", "wheelie_case"]
 
@@ -58,11 +62,11 @@ def plot_time_history(runs: Mapping[str, object], path: Path, *, title: str = ""
     return path
 
 
-def wheelie_case(*, plant: str = "scarecrow", length_scale: float = 1.0, geom=None) -> dict[str, object]:
+def wheelie_case(*, plant: str = "scarecrow", length_scale: float = 1.0, geom=None) -> dict[str, DriveResult]:
     """The Fig. 13 scenario (``trctl.sim.scenarios`` "wheelie") driven three ways (``WHEELIE_CASES``)."""
     from ..sim.scenarios import run_scenario
 
-    out = {}
+    out: dict[str, DriveResult] = {}
     for label, trctl, supp in WHEELIE_CASES:
         r, _ = run_scenario("wheelie", geom=geom, plant=plant, trctl=trctl, wheelie=supp,
                             length_scale=length_scale)  # fmt: skip

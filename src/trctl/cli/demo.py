@@ -39,8 +39,8 @@ def _lf_climb_state(g, p, slope_deg: float):
     vz = np.zeros(6)
     vz[0] = -abs(p.theta_dot[0]) * g.R_w * math.tan(math.radians(slope_deg))  # z down: up is -
     u = np.linalg.solve(J, vz)
-    return RoverState(omega=[u[1], u[2], p.omega_z], beta=0.0, beta_dot=u[3],
-                      rho=[0.0, 0.0], rho_dot=u[4:6], psi=p.psi)  # fmt: skip
+    return RoverState(omega=np.array([u[1], u[2], p.omega_z]), beta=np.zeros(1), beta_dot=u[3:4],
+                      rho=np.zeros(2), rho_dot=u[4:6], psi=p.psi)  # fmt: skip
 
 
 @click.command()

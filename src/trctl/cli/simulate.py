@@ -48,7 +48,7 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
                "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "steps": r.steps}  # fmt: skip
     if out.suffix.lower() == ".npz":
-        np.savez_compressed(out, **r.samples)
+        np.savez_compressed(out, allow_pickle=False, **r.samples)
     else:
         md = {k: json.dumps(v, default=float) for k, v in summary.items() if k != "steps"}
         try:

@@ -219,9 +219,9 @@ class KinematicRun:
             "cross_tilt": self.cross_tilt,
             "lifted": self.lifted,
         }
-        for name, a in per.items():
+        for name, arr in per.items():
             for i, w in enumerate(WHEEL_NAMES):
-                c[f"{name}_{w}"] = np.ascontiguousarray(a[:, i])
+                c[f"{name}_{w}"] = np.ascontiguousarray(arr[:, i])
         c["converged"] = self.converged
         c["smooth"] = self.smooth
         c["edge_distance"] = self.edge_distance
@@ -251,7 +251,7 @@ def _jumps(phi: np.ndarray, lifted: np.ndarray, spacing: float, Rw: float) -> np
     thr = 10.0 * spacing / Rw + 1e-6  # a rolling contact moves ~ds/(R_w + radius) per sample
     d = np.abs(np.diff(np.where(lifted, 0.0, phi), axis=0)) > thr
     d |= np.diff(lifted.astype(int), axis=0) != 0
-    return d.any(axis=1)
+    return np.asarray(d.any(axis=1))
 
 
 def simulate(

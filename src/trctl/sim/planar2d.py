@@ -58,7 +58,20 @@ class PlanarRun:
     converged: np.ndarray
 
 
-def _offset(terrain: Terrain, u: np.ndarray, Rw: float) -> tuple[np.ndarray, ...]:
+class _Along:
+    """A terrain seen along one axis (the 2D solver's view): height, gradient and Hessian."""
+
+    def height(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def gradient(self, u: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def hessian(self, u: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
+def _offset(terrain: Terrain | _Along, u: np.ndarray, Rw: float) -> tuple[np.ndarray, ...]:
     """Offset-curve point C(u) (x, z down), dC/du, and h'(u)."""
     zero = np.zeros_like(u)
     h = terrain.height(u, zero)
@@ -102,7 +115,7 @@ def simulate_2d(
     # unknowns: z, pitch, rho, u_f, u_m, u_r (internal frame; u in internal x, world x = -u if rev)
     sgn = -1.0 if rev else 1.0
 
-    class _T:  # the terrain along internal x
+    class _T(_Along):  # the terrain along internal x
         def height(self, u, y):
             return terrain.height(sgn * u, y)
 

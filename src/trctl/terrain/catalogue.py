@@ -79,7 +79,7 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
     if key not in TERRAIN_NAMES:
         raise ValueError(f"terrain: unknown {name!r}; choose one of {list(TERRAIN_NAMES)}")
     p = dict(params)
-    common = {k: p.pop(k) for k in ("friction", "name") if k in p}
+    common: dict[str, Any] = {k: p.pop(k) for k in ("friction", "name") if k in p}
     common.setdefault("name", key)
     bounds = p.pop("bounds", None)
     front_x = float(g.user_wheel_positions[:, 0].max())
