@@ -96,6 +96,14 @@ def planar_rates(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
     generalised to each wheel's own distance from the ICR. Turn in place: the ICR at O. The
     steering is returned whatever the rover's steering range; ``check_steering`` tells whether it
     can be driven.
+
+    Parameters: ``geom`` — the rover; ``cmd`` — the drive command (signed radius and direction,
+    conventions §6).
+
+    >>> import math, trctl
+    >>> p = trctl.planar_rates(trctl.RoverGeometry.preset("curiosity"), trctl.DriveCommand(math.inf, 1))
+    >>> bool((p.psi == 0).all())
+    True
     """
     res = planar_internal(geom, frames.cmd_in(geom, cmd))
     if not geom.reversed:

@@ -133,6 +133,11 @@ def contact_angles(
     inputs are bad or whose wheel-frame speed is below ``min_speed`` (default 1e-3 R_w theta_dot_max)
     are flagged in ``failed`` and given ``fallback`` (scalar, (6,) or (N, 6); the controller passes the
     last good estimate).
+
+    Parameters: ``geom`` — the rover; ``state`` — the sensed state, N samples (conventions §4);
+    ``cmd`` — the drive command (conventions §6); ``fallback`` — angle (rad) of a wheel that cannot be
+    estimated; ``min_speed`` — wheel-frame speed (m/s) below which a wheel's direction is unusable.
+    Returns ``ContactAngles``: ``eta`` (N, 6), rad, > 0 climbing (conventions §7), and ``failed``.
     """
     s = frames.state_in(geom, state)
     xdot0 = planar_internal(geom, frames.cmd_in(geom, cmd)).xdot
@@ -156,6 +161,10 @@ def contact_angles_for_velocity(
     This is the verification entry point: fed a simulator's true body velocity it must reproduce the
     geometric no-slip contact angles. omega (including omega_z) and the suspension rates come from
     ``state``.
+
+    Parameters: ``geom`` — the rover; ``state`` — the sensed state; ``v_body`` — velocity of O in body
+    axes (conventions §6); ``fallback`` — angle of a wheel that cannot be estimated; ``min_speed`` —
+    wheel-frame speed (m/s) below which a wheel's direction is unusable.
     """
     s = frames.state_in(geom, state)
     v = np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3))

@@ -216,6 +216,11 @@ def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: Dr
 
     ``eta`` (N, 6) or (6,) are the contact angles (from ``contact_angles``). A turn in place always
     uses the planar rates (Sec. 6). See the module docstring for the cap and fallback rules.
+
+    Parameters: ``geom`` — the rover; ``state`` — the sensed state, N samples (conventions §4);
+    ``eta`` — contact angles, rad (conventions §7); ``cmd`` — the drive command (conventions §6).
+    Returns ``WheelRates``: ``theta_dot`` (N, 6), rad/s (conventions §8), the chosen body motion and
+    the flags.
     """
     s = frames.state_in(geom, state)
     c = frames.cmd_in(geom, cmd)
@@ -241,6 +246,9 @@ def wheel_rates_for_velocity(
 
     No cap is applied: these are the ideal rates of a known motion, compared against a simulator.
     ``failed`` marks wheels with bad inputs (their rate is NaN); ``limiting_wheel`` is the fastest.
+
+    Parameters: ``geom`` — the rover; ``state`` — the sensed state; ``eta`` — contact angles (N, 6),
+    rad (conventions §7); ``v_body`` — velocity of O in body axes, m/s (conventions §6).
     """
     s = frames.state_in(geom, state)
     e = frames.wheels_in(geom, np.broadcast_to(np.asarray(eta, dtype=float), (s.n, 6)), odd=True)
