@@ -48,16 +48,16 @@ _IDENTITY_TOL = 1e-6  # m; rounding link parameters to 4 decimals already breaks
 class RoverGeometry:
     """Rigid-body model of a six-wheel rocker-bogie rover (paper Table A1).
 
-    Parameters are the paper's, in its internal frame (conventions §5), metres and radians:
-    ``l_fd``, ``kappa1`` (rocker pivot D to the front wheel's steering axis A1: length, angle);
-    ``l_db``, ``kappa2`` (D to the bogie pivot B); ``l_bm``, ``kappa3`` (B to the middle wheel A3);
-    ``l_br``, ``kappa4`` (B to the rear wheel A5); ``R_w`` (wheel radius); ``Y_of``, ``Y_om``, ``Y_or``
-    (lateral offsets of the front, middle and rear wheels from the body x-z plane); ``X_od``, ``Z_od``
-    (O to D, ``Z_od < 0``). ``theta_dot_max`` is the drive-motor rate cap (rad/s); ``steer_limit`` the largest steering magnitude (rad) of a steerable
-    wheel; ``beta_limit`` and ``rho_limit`` bound the rocker and bogie angles that the algorithm accepts
-    as physical, ``rate_limit`` (rad/s) the attitude and suspension rates (inputs beyond them are
-    flagged, not used); ``steerable`` says which wheels steer. ``reversed`` marks a rover whose bogie
-    is at the front (conventions §9); ``name`` labels it in outputs.
+    Parameters are the paper's, in its internal frame (conventions §5), metres and radians: ``l_fd``,
+    ``kappa1`` (rocker pivot D to the front wheel's steering axis A1: length, angle); ``l_db``, ``kappa2``
+    (D to the bogie pivot B); ``l_bm``, ``kappa3`` (B to the middle wheel A3); ``l_br``, ``kappa4`` (B to
+    the rear wheel A5); ``R_w`` (wheel radius); ``Y_of``, ``Y_om``, ``Y_or`` (lateral offsets of the
+    front, middle and rear wheels from the body x-z plane); ``X_od``, ``Z_od`` (O to D, ``Z_od < 0``).
+    ``theta_dot_max`` is the drive-motor rate cap (rad/s); ``steer_limit`` the largest steering magnitude
+    (rad) of a steerable wheel; ``beta_limit`` and ``rho_limit`` bound the rocker and bogie angles that
+    the algorithm accepts as physical, ``rate_limit`` (rad/s) the attitude and suspension rates (inputs
+    beyond them are flagged, not used); ``steerable`` says which wheels steer. ``reversed`` marks a rover
+    whose bogie is at the front (conventions §9); ``name`` labels it in outputs.
     """
 
     l_fd: float
