@@ -19,7 +19,7 @@ from . import frames
 from .geometry import WHEEL_NAMES, RoverGeometry
 from .state import DriveCommand
 
-__all__ = ["PlanarRates", "check_steering", "planar_rates", "planar_speed_factor"]
+__all__ = ["PlanarRates", "check_steering", "planar_rates"]
 
 
 @dataclass(frozen=True)
@@ -114,12 +114,3 @@ def planar_rates(geom: RoverGeometry, cmd: DriveCommand) -> PlanarRates:
         xdot=-res.xdot,
         omega_z=res.omega_z,
     )
-
-
-def planar_speed_factor(geom: RoverGeometry, radius: float) -> float:
-    """|xdot| / (R_w theta_dot_max) of the planar baseline: 1 straight, |r| / max wheel distance on
-    arcs (eq 12), 0 for a turn in place."""
-    if math.isinf(radius):
-        return 1.0
-    p = geom.user_wheel_positions
-    return abs(radius) / float(np.hypot(p[:, 0], radius - p[:, 1]).max())

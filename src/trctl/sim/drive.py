@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import DriveCommand, planar_rates
+from .. import planar_rates
 from ..control.controller import Controller, ControllerSample, DriveStep
 from ..control.params import ControllerParams
 from ..io import telemetry as tl
@@ -42,7 +42,6 @@ __all__ = [
     "DriveOptions",
     "DriveResult",
     "run_drive",
-    "arc_command",
     "telemetry_table",
 ]
 
@@ -87,11 +86,6 @@ class Waypoint:
 
 
 Primitive = Arc | TurnInPlace | Waypoint
-
-
-def arc_command(arc: Arc | TurnInPlace) -> DriveCommand:
-    """The core's ``DriveCommand`` of a primitive (conventions §6)."""
-    return _drive_step(arc, 0).command()
 
 
 def _drive_step(prim: Arc | TurnInPlace, step_id: int) -> DriveStep:
