@@ -92,3 +92,39 @@ def test_bad_fault_tables_name_the_entry_and_field():
     with pytest.raises(ValueError, match="fault wheel"):
         Fault("steer_offset", wheel=6)
     assert len(FAULT_KINDS) == 13
+
+
+# ------------------------------------------------------------------ on the physics testbed
+mujoco = pytest.importorskip("mujoco")
+
+
+def _drive(faults):
+    from trctl.sim.drive import DriveOptions
+    from trctl.sim.scenarios import run_scenario
+
+    return run_scenario("flat-straight", length_scale=0.15, options=DriveOptions(faults=tuple(faults)))[0]
+
+
+def test_a_dropped_sample_holds_the_command_and_a_duplicated_one_is_recorded_twice():
+    import numpy as np
+
+    base = _drive([])
+    drop = _drive([Fault("sample_drop", start=3.0, duration=0.5)])
+    dup = _drive([Fault("sample_duplicate", start=3.0, duration=0.5)])
+    n = len(base.telemetry["time"])
+    assert len(drop.telemetry["time"]) < n < len(dup.telemetry["time"])
+    for r in (drop, dup):
+        td = np.stack([r.telemetry[f"f_theta_dot_cmd_{w}"] for w in ("lf", "rf", "lm", "rm", "lr", "rr")], 1)
+        assert np.isfinite(td).all()
+        assert np.abs(td).max() <= 0.16 + 1e-12  # Curiosity's cap
+        assert r.steps[0]["travelled"] > 0.1
+
+
+def test_a_jammed_wheel_stays_jammed_and_the_drive_ends_finite():
+    import numpy as np
+
+    r = _drive([Fault("wheel_stall", wheel=2, start=1.0)])
+    s = r.samples
+    late = s["t"] > s["t"][0] + 2.0
+    assert np.abs(s["wheel_rate"][late, 2]).max() < 0.02
+    assert np.isfinite(s["rate_cmd"]).all()

@@ -30,9 +30,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import planar_rates
-from ..control.controller import Controller, ControllerSample, DriveStep
+from ..control.controller import Controller, ControllerOutput, ControllerSample, DriveStep
 from ..control.params import ControllerParams
 from ..io import telemetry as tl
+from .faults import Fault, SensorFaults
 from .mujoco.plant import R_PSI, R_QROOT, RAW_WIDTH, Plant
 
 __all__ = [
@@ -104,7 +105,9 @@ class DriveOptions:
     suppressor's current threshold (it must match the plant's current model); ``measured_rates``:
     hand the controller the plant's true suspension rates instead of letting it differentiate the
     angles as Curiosity does; ``params``: full controller parameters (``trctl`` and ``wheelie`` still
-    set ``trctl_enabled`` and ``wheelie.enabled``)."""
+    set ``trctl_enabled`` and ``wheelie.enabled``); ``faults``: injected faults (``trctl.sim.faults``),
+    timed from the start of the drive, their noise drawn from ``fault_seed``; a jammed wheel
+    (``wheel_stall``) stays jammed to the end of the drive."""
 
     trctl: bool = True
     wheelie: bool = True
@@ -116,6 +119,8 @@ class DriveOptions:
     wheelie_current_threshold: float | None = None
     measured_rates: bool = False
     params: ControllerParams | None = None
+    faults: tuple[Fault, ...] = ()
+    fault_seed: int = 0
 
     def controller_params(self) -> ControllerParams:
         p = self.params or ControllerParams()
@@ -207,24 +212,37 @@ class _Loop:
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
         self.last = plant.read()  # the latest raw row (the state the next cycle senses)
+        self.faults = SensorFaults(o.faults, t0=plant.time, seed=o.fault_seed) if o.faults else None
+        self.out: ControllerOutput | None = None  # the command in force (held when a sample is lost)
 
     def cycle(self, step: DriveStep | None, psi: np.ndarray | None = None):
         """One control cycle; ``psi`` overrides the steering targets (steering phase)."""
         p, o = self.plant, self.o
         s = p.sensors(self.last)  # the latest sample is the current state
         nan2 = (math.nan, math.nan)
-        out = self.ctrl.step(
-            ControllerSample(
-                time=s.t, omega=tuple(s.omega), roll=s.roll, pitch=s.pitch, yaw=s.yaw, beta=s.beta,
-                rho=tuple(s.rho), beta_dot=s.beta_dot if o.measured_rates else math.nan,
-                rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
-                current=tuple(s.drive_current), step=step,
-            )
+        sample = ControllerSample(
+            time=s.t, omega=tuple(s.omega), roll=s.roll, pitch=s.pitch, yaw=s.yaw, beta=s.beta,
+            rho=tuple(s.rho), beta_dot=s.beta_dot if o.measured_rates else math.nan,
+            rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
+            current=tuple(s.drive_current), step=step,
         )  # fmt: skip
-        k = len(self.records)
-        self.records.append(out.telemetry)
-        self.driving.append(bool(out.driving))
-        p.command(out.theta_dot, out.steer_cmd if psi is None else psi)
+        seen = [sample]
+        if self.faults is not None:
+            for w, jammed in enumerate(self.faults.wheel_stalled(s.t)):
+                if jammed and w not in p.disabled:
+                    p.disable_wheel(w, "locked")
+            seen = self.faults.apply(sample)
+            if not seen and self.out is None:  # nothing to hold yet: the first sample gets through
+                seen = [sample]
+        for x in seen:
+            self.out = self.ctrl.step(x)
+            self.records.append(self.out.telemetry)
+            self.driving.append(bool(self.out.driving))
+        out = self.out
+        assert out is not None
+        if seen:  # a lost sample: the actuators hold the last command, as a motor controller would
+            p.command(out.theta_dot, out.steer_cmd if psi is None else psi)
+        k = len(self.records) - 1
         for _ in range(self.per_cycle):
             p.step(self.n_samp)
             self.last = p.read(self.buf.row(k))
@@ -324,7 +342,7 @@ def run_drive(
         kind = "turn_in_place" if ds.is_turn_in_place else "arc"
         steps.append({
             "kind": kind,
-            "length": 0.0 if kind == "turn_in_place" else prim_now.length,
+            "length": ds.length,
             "delta_heading": prim_now.delta_heading,
             "radius": ds.radius,
             "travelled": travelled,
