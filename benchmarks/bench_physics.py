@@ -24,7 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from trctl import RoverGeometry  # noqa: E402
-from trctl.sim.mujoco.plant import Plant, PlantConfig, patches_from_terrain  # noqa: E402
+from trctl.sim.mujoco import Plant, PlantConfig, patches_from_terrain  # noqa: E402
 from trctl.sim.scenarios import run_scenario  # noqa: E402
 
 

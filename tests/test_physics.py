@@ -12,7 +12,7 @@ pytest.importorskip("mujoco")
 
 from trctl import RoverGeometry  # noqa: E402
 from trctl.sim.drive import Arc, DriveOptions, run_drive  # noqa: E402
-from trctl.sim.mujoco.plant import Plant, PlantConfig, SurfacePatch, from_mujoco, rotation_from_mujoco  # noqa: E402
+from trctl.sim.mujoco import Plant, PlantConfig, SurfacePatch, from_mujoco, rotation_from_mujoco  # noqa: E402
 
 G = RoverGeometry.preset("curiosity")
 
@@ -291,7 +291,7 @@ def test_other_campaign_groups_run_to_completion_with_sane_numbers():
 )  # fmt: skip
 def test_profile_terrains_are_built_as_boxes_whose_tops_follow_terrain_height_within_half_a_mm(name, params):
     from trctl import terrain as T
-    from trctl.sim.mujoco.plant import patches_from_terrain
+    from trctl.sim.mujoco import patches_from_terrain
 
     terr = T.make(name, G, **params)
     patches = patches_from_terrain(terr)

@@ -33,7 +33,8 @@ from .. import DriveCommand, planar_rates
 from ..control.controller import Controller, ControllerSample, DriveStep
 from ..control.params import ControllerParams
 from ..io import telemetry as tl
-from .mujoco.plant import R_PSI, R_QROOT, RAW_WIDTH, Plant
+from .mujoco import RAW, Plant
+from .mujoco.frames import heading_from_qroot
 
 __all__ = [
     "Arc",
@@ -166,7 +167,7 @@ class _Buffer:
     """Preallocated raw sample rows plus the index of the control cycle in force; doubles when full."""
 
     def __init__(self, capacity: int) -> None:
-        self.raw = np.empty((max(capacity, 64), RAW_WIDTH))
+        self.raw = np.empty((max(capacity, 64), RAW.width))
         self.cycle = np.empty(self.raw.shape[0], dtype=np.int64)
         self.n = 0
 
@@ -238,12 +239,7 @@ class _Loop:
 
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
-        q = self.last[R_QROOT]
-        pos = np.array([q[0], -q[1], -q[2]])
-        w, x, y, z = q[3], q[4], q[5], q[6]
-        # MuJoCo yaw about +z (up) is minus trctl's yaw about z down (conventions §10)
-        yaw = -math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        return pos, yaw
+        return heading_from_qroot(self.last[RAW.qroot])
 
 
 def run_drive(
@@ -287,7 +283,7 @@ def run_drive(
         t_end = plant.time + 20.0
         while plant.time < t_end:
             L.cycle(None, pr.psi)
-            if np.max(np.abs(L.last[R_PSI] - pr.psi)) < o.steer_tolerance:
+            if np.max(np.abs(L.last[RAW.psi] - pr.psi)) < o.steer_tolerance:
                 break
         # driving phase: the controller drives the step until it reports it done or timed out
         t0 = plant.time
@@ -330,7 +326,7 @@ def run_drive(
         kind = "turn_in_place" if ds.is_turn_in_place else "arc"
         steps.append({
             "kind": kind,
-            "length": 0.0 if kind == "turn_in_place" else prim_now.length,
+            "length": prim_now.length if isinstance(prim_now, Arc) else 0.0,
             "delta_heading": prim_now.delta_heading,
             "radius": ds.radius,
             "travelled": travelled,

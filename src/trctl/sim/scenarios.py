@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.geometry import RoverGeometry
 from .drive import Arc, DriveOptions, DriveResult, Primitive, TurnInPlace, Waypoint, run_drive
-from .mujoco.plant import Plant, PlantConfig, patches_from_terrain
+from .mujoco import Plant, PlantConfig, patches_from_terrain
 
 __all__ = ["Scenario", "SCENARIOS", "get", "run_scenario", "scenario_names"]
 
