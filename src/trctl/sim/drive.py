@@ -34,7 +34,8 @@ from ..control.controller import Controller, ControllerOutput, ControllerSample,
 from ..control.params import ControllerParams
 from ..io import telemetry as tl
 from .faults import Fault, SensorFaults
-from .mujoco.plant import R_PSI, R_QROOT, RAW_WIDTH, Plant
+from .mujoco import RAW, Plant
+from .mujoco.frames import heading_from_qroot
 
 __all__ = [
     "Arc",
@@ -165,7 +166,7 @@ class _Buffer:
     """Preallocated raw sample rows plus the index of the control cycle in force; doubles when full."""
 
     def __init__(self, capacity: int) -> None:
-        self.raw = np.empty((max(capacity, 64), RAW_WIDTH))
+        self.raw = np.empty((max(capacity, 64), RAW.width))
         self.cycle = np.empty(self.raw.shape[0], dtype=np.int64)
         self.n = 0
 
@@ -250,12 +251,7 @@ class _Loop:
 
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
-        q = self.last[R_QROOT]
-        pos = np.array([q[0], -q[1], -q[2]])
-        w, x, y, z = q[3], q[4], q[5], q[6]
-        # MuJoCo yaw about +z (up) is minus trctl's yaw about z down (conventions §10)
-        yaw = -math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        return pos, yaw
+        return heading_from_qroot(self.last[RAW.qroot])
 
 
 def run_drive(
@@ -299,7 +295,7 @@ def run_drive(
         t_end = plant.time + 20.0
         while plant.time < t_end:
             L.cycle(None, pr.psi)
-            if np.max(np.abs(L.last[R_PSI] - pr.psi)) < o.steer_tolerance:
+            if np.max(np.abs(L.last[RAW.psi] - pr.psi)) < o.steer_tolerance:
                 break
         # driving phase: the controller drives the step until it reports it done or timed out
         t0 = plant.time
