@@ -130,3 +130,60 @@ def test_rates_beyond_rate_limit_are_rejected_not_turned_into_commands():
         np.testing.assert_array_equal(w.theta_dot[0], p.theta_dot)
     ok = RoverState(psi=p.psi, omega=[0.0, 0.9 * g.rate_limit, 0.0])
     assert not wheel_rates(g, ok, contact_angles(g, ok, cmd).eta, cmd).fallback[0]
+
+
+# ---------------------------------------------------------------------------------------- config files
+def _loaders():
+    from trctl import terrain as T
+    from trctl.control.params import ControllerParams
+
+    return {
+        "geometry": (RoverGeometry.load, "l_fd = 1.0\nR_w = {big}\n", "R_w"),
+        "parameter": (ControllerParams.load, "[controller]\nmax_dt = {big}\n", "controller.max_dt"),
+        "terrain": (T.load, 'kind = "flat"\nheight = {big}\n', "height"),
+    }
+
+
+@pytest.mark.parametrize("what", ["geometry", "parameter", "terrain"])
+def test_every_toml_loader_has_the_one_error_policy(tmp_path, what):
+    """Issue 9 #6 and #11, issue 8: one loader for geometry, parameter and terrain TOML; a 400-digit
+    integer, a binary file, a non-UTF-8 file, bad TOML and a missing file are each one line naming
+    the file (and the key where there is one)."""
+    load, template, key = _loaders()[what]
+    f = tmp_path / "x.toml"
+    cases = {
+        "big": (template.format(big="9" * 400).encode(), [key, "400-digit"]),
+        "binary": (bytes(range(256)) * 4, [f"not a text {what} file"]),
+        "latin1": ("# caf\xe9\n".encode("latin-1"), [f"not a text {what} file"]),
+        "nul": (b"a = 1\x00\n", [f"not a text {what} file"]),
+        "toml": (b"a = 1\nb = = 2\n", ["not valid TOML", "line 2"]),
+    }
+    for name, (data, needles) in cases.items():
+        f.write_bytes(data)
+        with pytest.raises(ValueError) as e:
+            load(f)
+        msg = str(e.value)
+        assert msg.startswith(str(f)) and "\n" not in msg, (name, msg)
+        for n in needles:
+            assert n in msg, (name, msg)
+    with pytest.raises(ValueError, match=f"no such {what} file"):
+        load(tmp_path / "absent.toml")
+
+
+def test_params_file_with_a_bom_loads(tmp_path):
+    from trctl.control.params import ControllerParams
+
+    f = tmp_path / "p.toml"
+    f.write_bytes(b"\xef\xbb\xbf[controller]\nmax_dt = 2.0\n")
+    assert ControllerParams.load(f).max_dt == 2.0
+
+
+def test_terrain_json_is_strict(tmp_path):
+    from trctl import terrain as T
+
+    f = tmp_path / "t.json"
+    for text in ('{"kind": "flat", "height": NaN}', '{"kind": "flat", "height": 1e400}', "[1, 2]"):
+        f.write_text(text)
+        with pytest.raises(ValueError) as e:
+            T.load(f)
+        assert str(e.value).startswith(str(f)) and "\n" not in str(e.value)

@@ -1,4 +1,6 @@
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,3 +88,80 @@ def test_toml_errors_are_clear(tmp_path):
         RoverGeometry.load(tmp_path / "absent.toml")
     with pytest.raises(ValueError, match="unknown rover"):
         RoverGeometry.preset("sojourner")
+
+
+# ---------------------------------------------------------------------------------------- plausibility
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("theta_dot_max", 1e300), ("l_fd", 1e-300), ("R_w", 1e-300), ("rate_limit", 1e-300),
+     ("rate_limit", 1e300), ("steer_limit", 1e-300), ("beta_limit", 1e-300), ("rho_limit", 1e-9),
+     ("Y_om", 1e6), ("theta_dot_max", 1e-300), ("theta_dot_max", 90.0)],
+)  # fmt: skip
+def test_absurd_but_finite_values_are_rejected_naming_the_value(field, value):
+    """Issue 9 #7: 1e300 rad/s or a 1e-300 m link used to be accepted (odometry 5.6e298 m)."""
+    g = RoverGeometry.preset("curiosity")
+    with pytest.raises(ValueError, match=field) as e:
+        g.with_(**{field: value})
+    assert "\n" not in str(e.value)
+
+
+def test_bounds_cover_every_numeric_field_and_admit_all_presets():
+    from dataclasses import fields
+
+    from trctl.core.geometry import BOUNDS
+
+    numeric = {f.name for f in fields(RoverGeometry)} - {"steerable", "reversed", "name"}
+    assert set(BOUNDS) == numeric
+    for name in PRESETS:
+        g = RoverGeometry.preset(name)
+        for k, (lo, hi, _) in BOUNDS.items():
+            assert lo <= getattr(g, k) <= hi, (name, k)
+    assert RoverGeometry.preset("osr").R_w == 0.075 and RoverGeometry.preset("curiosity").R_w == 0.25
+
+
+def test_bounds_are_stated_in_the_user_guide():
+    from trctl.core.geometry import BOUNDS
+
+    guide = (Path(__file__).parents[1] / "docs" / "user-guide.md").read_text()
+    section = guide[guide.index("*Plausibility bounds*") :][:2000]
+    for k in BOUNDS:
+        assert re.search(rf"\b{k}\b", section.replace("kappa1` … `kappa4", "kappa1 kappa2 kappa3 kappa4")), k
+
+
+def test_a_400_digit_integer_is_a_one_line_error_naming_the_field(tmp_path):
+    """Issue 9 #6: ``OverflowError: int too large to convert to float`` used to escape."""
+    import tomli_w
+
+    d = RoverGeometry.preset("curiosity").to_dict()
+    d["l_fd"] = 10**400
+    f = tmp_path / "g.toml"
+    f.write_text(tomli_w.dumps(d))
+    with pytest.raises(ValueError, match="l_fd") as e:
+        RoverGeometry.load(f)
+    assert str(f) in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(ValueError, match="l_fd"):
+        RoverGeometry.from_dict(d)
+
+
+@pytest.mark.parametrize(
+    "data",
+    [b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", bytes(range(256)), b"l_fd = 1.0\x00\n", "R_w = 0.25 # \xe9".encode("latin-1")],
+)  # fmt: skip
+def test_binary_or_non_utf8_geometry_file_error_names_the_file(tmp_path, data):
+    """Issue 9 #11: a binary geometry file's error named no file."""
+    f = tmp_path / "rover.toml"
+    f.write_bytes(data)
+    with pytest.raises(ValueError) as e:
+        RoverGeometry.load(f)
+    msg = str(e.value)
+    assert msg.startswith(str(f)) and "not a text geometry file" in msg and "\n" not in msg
+
+
+def test_a_utf8_bom_and_a_folder(tmp_path):
+    g = RoverGeometry.preset("osr")
+    f = tmp_path / "osr.toml"
+    g.save(f)
+    f.write_bytes(b"\xef\xbb\xbf" + f.read_bytes())
+    assert RoverGeometry.load(f) == g
+    with pytest.raises(ValueError, match="is a folder"):
+        RoverGeometry.load(tmp_path)

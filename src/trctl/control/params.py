@@ -36,7 +36,6 @@ conservatively (the detector errs towards suppressing, paper Sec. 6) and the cur
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from enum import IntEnum
 from pathlib import Path
@@ -235,13 +234,10 @@ class ControllerParams:
     @classmethod
     def load(cls, path: str | Path) -> ControllerParams:
         """Load a parameter TOML file (module docstring); errors raise ``ValueError`` naming the file."""
+        from ..core.config import load_config
+
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ValueError(f"{p}: no such parameter file") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-            raise ValueError(f"{p}: not valid TOML ({e})") from None
+        data = load_config(p, "parameter")
         return cls.from_dict(data, source=str(p))
 
     def save(self, path: str | Path) -> None:

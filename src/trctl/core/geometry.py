@@ -8,7 +8,6 @@ Source Rover) sets ``reversed=True`` and is converted at the public API boundary
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import MISSING, asdict, dataclass, fields, replace
 from enum import IntEnum
 from pathlib import Path
@@ -16,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RoverGeometry", "Wheel", "WHEEL_NAMES", "PRESETS"]
+__all__ = ["BOUNDS", "RoverGeometry", "Wheel", "WHEEL_NAMES", "PRESETS"]
 
 
 class Wheel(IntEnum):
@@ -36,9 +35,38 @@ WHEEL_NAMES: tuple[str, ...] = tuple(w.name for w in Wheel)
 #: own inverse.
 REVERSED_WHEELS = np.array([5, 4, 3, 2, 1, 0])
 
-_LENGTHS = ("l_fd", "l_db", "l_bm", "l_br", "R_w", "Y_of", "Y_om", "Y_or")
-_KAPPAS = ("kappa1", "kappa2", "kappa3", "kappa4")
 _IDENTITY_TOL = 1e-6  # m; rounding link parameters to 4 decimals already breaks this (~1e-4 m)
+
+_DEG = math.pi / 180.0
+#: Physical plausibility bounds ``name -> (low, high, unit)`` (inclusive) on every numeric geometry
+#: value. They admit rovers from a desk-top model with 2 cm wheels (the JPL Open Source Rover has
+#: 7.5 cm ones) to machines twice Curiosity's size (25 cm wheels, 1.2 m half-track), and reject values
+#: that no rocker-bogie rover has (a 1e-300 m link, a 1e300 rad/s motor cap): those are typing or unit
+#: errors that would otherwise give absurd but finite commands. The kappas and the flat-ground identities
+#: are checked besides. Stated in docs/user-guide.md.
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    "l_fd": (0.01, 5.0, "m"),
+    "l_db": (0.01, 5.0, "m"),
+    "l_bm": (0.01, 5.0, "m"),
+    "l_br": (0.01, 5.0, "m"),
+    "R_w": (0.02, 1.5, "m"),
+    "Y_of": (0.02, 5.0, "m"),
+    "Y_om": (0.02, 5.0, "m"),
+    "Y_or": (0.02, 5.0, "m"),
+    "X_od": (-5.0, 5.0, "m"),
+    "Z_od": (-10.0, -0.02, "m"),
+    "kappa1": (-89.0 * _DEG, 89.0 * _DEG, "rad"),
+    "kappa2": (-89.0 * _DEG, 89.0 * _DEG, "rad"),
+    "kappa3": (-89.0 * _DEG, 89.0 * _DEG, "rad"),
+    "kappa4": (-89.0 * _DEG, 89.0 * _DEG, "rad"),
+    "theta_dot_max": (1e-3, 100.0, "rad/s"),
+    "steer_limit": (1.0 * _DEG, 89.9 * _DEG, "rad"),
+    "beta_limit": (1.0 * _DEG, 89.9 * _DEG, "rad"),
+    "rho_limit": (1.0 * _DEG, 89.9 * _DEG, "rad"),
+    "rate_limit": (1e-3, 100.0, "rad/s"),
+}
+#: The largest wheel rim speed ``R_w * theta_dot_max`` accepted, m/s (fast hobby rovers reach 2-3 m/s).
+MAX_RIM_SPEED = 10.0
 
 
 @dataclass(frozen=True)
@@ -134,19 +162,18 @@ class RoverGeometry:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"{f.name}: must be a finite number, got {v!r}")
-        for n in _LENGTHS:
-            if getattr(self, n) <= 0:
-                raise ValueError(f"{n}: must be > 0 m, got {getattr(self, n)!r}")
-        for n in _KAPPAS:
-            if not -math.pi / 2 < getattr(self, n) < math.pi / 2:
-                raise ValueError(f"{n}: must lie in (-pi/2, pi/2) rad, got {getattr(self, n)!r}")
-        if self.rate_limit <= 0:
-            raise ValueError(f"rate_limit: must be > 0 rad/s, got {self.rate_limit!r}")
-        if self.theta_dot_max <= 0:
-            raise ValueError(f"theta_dot_max: must be > 0 rad/s, got {self.theta_dot_max!r}")
-        for n in ("steer_limit", "beta_limit", "rho_limit"):
-            if not 0 < getattr(self, n) < math.pi / 2:
-                raise ValueError(f"{n}: must lie in (0, pi/2) rad, got {getattr(self, n)!r}")
+        for n, (lo, hi, unit) in BOUNDS.items():
+            v = getattr(self, n)
+            if not lo <= v <= hi:
+                raise ValueError(
+                    f"{n}: {v!r} {unit} is outside the plausible range [{lo:.6g}, {hi:.6g}] {unit}"
+                )
+        rim = self.R_w * self.theta_dot_max
+        if rim > MAX_RIM_SPEED:
+            raise ValueError(
+                f"theta_dot_max: {self.theta_dot_max!r} rad/s on {self.R_w!r} m wheels is a rim speed of "
+                f"{rim:.3g} m/s, beyond the plausible {MAX_RIM_SPEED} m/s"
+            )
         if len(self.steerable) != 6 or not all(isinstance(s, bool) for s in self.steerable):
             raise ValueError(f"steerable: must be six booleans, got {self.steerable!r}")
         if self.steerable[Wheel.LM] or self.steerable[Wheel.RM]:
@@ -261,7 +288,12 @@ class RoverGeometry:
             else:
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
                     raise ValueError(f"{source}: {k} must be a number, got {v!r}")
-                kw[k] = float(v)
+                try:
+                    kw[k] = float(v)
+                except OverflowError:
+                    raise ValueError(
+                        f"{source}: {k}: a {len(str(abs(v)))}-digit integer is beyond float range"
+                    ) from None
         try:
             return cls(**kw).validate()
         except ValueError as e:
@@ -270,13 +302,10 @@ class RoverGeometry:
     @classmethod
     def load(cls, path: str | Path) -> RoverGeometry:
         """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table)."""
+        from .config import load_config
+
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ValueError(f"{p}: no such geometry file") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{p}: not valid TOML ({e})") from None
+        data = load_config(p, "geometry")
         if "geometry" in data and isinstance(data["geometry"], dict) and len(data) == 1:
             data = data["geometry"]
         return cls.from_dict(data, source=str(p))

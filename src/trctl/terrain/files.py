@@ -6,8 +6,6 @@ named terrain of ``trctl.terrain.catalogue``.
 
 from __future__ import annotations
 
-import json
-import tomllib
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -70,17 +68,10 @@ def load(path: str | Path) -> Terrain:
     """Load a terrain from TOML (``.toml``) or JSON. The file holds either a ``[terrain]`` table or
     its keys at top level; a named terrain may be given as ``{"make": "dome", ...params}`` (params as
     for ``make``, with ``geometry`` a preset name)."""
+    from ..core.config import load_config
+
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise ValueError(f"{p}: no such terrain file") from None
-    try:
-        data = tomllib.loads(text) if p.suffix.lower() == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(
-            f"{p}: not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'} ({e})"
-        ) from None
+    data = load_config(p, "terrain", "toml" if p.suffix.lower() == ".toml" else "json")
     if isinstance(data, dict) and isinstance(data.get("terrain"), dict) and len(data) == 1:
         data = data["terrain"]
     if isinstance(data, dict) and "make" in data:
