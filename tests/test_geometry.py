@@ -145,8 +145,13 @@ def test_a_400_digit_integer_is_a_one_line_error_naming_the_field(tmp_path):
 
 @pytest.mark.parametrize(
     "data",
-    [b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", bytes(range(256)), b"l_fd = 1.0\x00\n", "R_w = 0.25 # \xe9".encode("latin-1")],
-)  # fmt: skip
+    [
+        b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR",
+        bytes(range(256)),
+        b"l_fd = 1.0\x00\n",
+        "R_w = 0.25 # \xe9".encode("latin-1"),
+    ],
+)
 def test_binary_or_non_utf8_geometry_file_error_names_the_file(tmp_path, data):
     """Issue 9 #11: a binary geometry file's error named no file."""
     f = tmp_path / "rover.toml"
