@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "demo": "trctl.cli.demo:demo",
     "info": "trctl.cli.info:info",
     "kinematic": "trctl.cli.kinematic:kinematic",
+    "plan": "trctl.cli.plan:plan",
     "replay": "trctl.cli.replay:replay",
     "simulate": "trctl.cli.simulate:simulate",
 }
