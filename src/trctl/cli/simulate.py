@@ -12,8 +12,27 @@ import numpy as np
 __all__ = ["simulate"]
 
 
+def _strict(x: object) -> object:
+    """``x`` with non-finite floats as ``None`` (strict JSON) and numpy scalars as Python numbers."""
+    if isinstance(x, dict):
+        return {k: _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
 @click.command("simulate")
-@click.option("--scenario", required=True, help="Scenario name (trctl.sim.scenarios).")
+@click.option("--scenario", default=None, help="Scenario name (trctl.sim.scenarios).")
+@click.option("--plan", "plan_file", default=None, type=click.Path(dir_okay=False),
+              help="Drive-sequence file: its rover and steps replace the scenario's drive.")  # fmt: skip
+@click.option("--terrain", "terrain_name", default=None,
+              help="Named terrain for --plan without --scenario [default: flat].")  # fmt: skip
+@click.option("--terrain-file", default=None, type=click.Path(dir_okay=False),
+              help="Terrain TOML/JSON for --plan (overrides the scenario's terrain).")  # fmt: skip
 @click.option("--trctl/--no-trctl", "trctl_on", default=True, show_default=True)
 @click.option("--wheelie/--no-wheelie", default=True, show_default=True, help="Wheelie suppression.")
 @click.option(
@@ -27,26 +46,57 @@ __all__ = ["simulate"]
 )
 @click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
               help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
-def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
+def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | None, terrain_file: str | None,
+             trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
              out_path: str, plot_path: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
-    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it."""
+    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it.
+
+    ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
+    scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
+    ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
     from ..sim.drive import telemetry_table
     from ..sim.scenarios import get, run_scenario
 
+    if scenario is None and plan_file is None:
+        raise click.UsageError("give --scenario, --plan or both")
+    if (terrain_name or terrain_file) and plan_file is None:
+        raise click.UsageError("--terrain and --terrain-file go with --plan")
+    kw: dict = {}
     try:
-        sc = get(scenario)
+        if plan_file is not None:
+            from .. import terrain as T
+            from ..control.sequence import DriveSequence
+            from ..sim.drive import DriveOptions
+            from ..sim.scenarios import Scenario
+            from ..sim.sequences import primitives
+
+            seq = DriveSequence.load(plan_file)
+            g = seq.geometry_model()
+            if scenario is not None:
+                sc = get(scenario)
+            else:
+                sc = Scenario(seq.name or Path(plan_file).stem, 0, seq.description,
+                              (terrain_name or "flat", {}), lambda _g: [])  # fmt: skip
+            if terrain_file or terrain_name:
+                kw["terrain"] = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g)
+            o = DriveOptions(trctl=trctl_on, wheelie=wheelie, params=seq.controller_params())
+            kw.update(geom=g, plan=primitives(seq), options=o)
+        else:
+            assert scenario is not None
+            sc = get(scenario)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                        length_scale=length_scale)  # fmt: skip
+                        length_scale=length_scale, **kw)  # fmt: skip
     out = Path(out_path)
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "steps": r.steps}  # fmt: skip
+               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "plan": plan_file,
+               "steps": r.steps}  # fmt: skip
     if out.suffix.lower() == ".npz":
         np.savez_compressed(out, **r.samples)
     else:
@@ -56,7 +106,7 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
         except ValueError as e:
             raise click.ClickException(str(e)) from None
     side = out.with_suffix(".json")
-    side.write_text(json.dumps(summary, indent=1, default=float))
+    side.write_text(json.dumps(_strict(summary), indent=1, allow_nan=False))
     s = r.samples
     m = s["driving"]
     load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()

@@ -32,6 +32,7 @@ import numpy as np
 from .. import DriveCommand, planar_rates
 from ..control.controller import Controller, ControllerSample, DriveStep
 from ..control.params import ControllerParams
+from ..control.sequence import Arc, TurnInPlace, Waypoint, waypoint_leg
 from ..io import telemetry as tl
 from .mujoco.plant import R_PSI, R_QROOT, RAW_WIDTH, Plant
 
@@ -39,6 +40,7 @@ __all__ = [
     "Arc",
     "TurnInPlace",
     "Waypoint",
+    "Modes",
     "DriveOptions",
     "DriveResult",
     "run_drive",
@@ -48,45 +50,16 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class Arc:
-    """Drive ``length`` metres (negative: backward) while turning by ``delta_heading`` rad (> 0 turns
-    right, conventions §6); the turn radius is ``length / delta_heading``."""
+class Modes:
+    """A sequence command between steps: TRCTL (``trctl``) and wheelie suppression (``wheelie``) on or
+    off from here on (``None``: unchanged). ``DriveOptions.trctl`` / ``wheelie`` false keep them off
+    for the whole drive (a baseline run of the same sequence)."""
 
-    length: float
-    delta_heading: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.length) and math.isfinite(self.delta_heading)):
-            raise ValueError(f"Arc: length and delta_heading must be finite, got {self}")
-        if self.length == 0.0:
-            raise ValueError("Arc: length 0 is a turn in place; use TurnInPlace")
+    trctl: bool | None = None
+    wheelie: bool | None = None
 
 
-@dataclass(frozen=True)
-class TurnInPlace:
-    """Turn about O by ``delta_heading`` rad (> 0 turns right)."""
-
-    delta_heading: float
-
-    def __post_init__(self) -> None:
-        if not math.isfinite(self.delta_heading) or self.delta_heading == 0.0:
-            raise ValueError(f"TurnInPlace: delta_heading must be finite and non-zero, got {self}")
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    """Go to world (x, y) (conventions §10) in arcs of at most ``step`` metres, each turning at most
-    ``max_turn`` rad toward the goal; done within ``tolerance`` metres."""
-
-    x: float
-    y: float
-    step: float = 1.0
-    max_turn: float = math.radians(20.0)
-    tolerance: float = 0.25
-    max_steps: int = 40
-
-
-Primitive = Arc | TurnInPlace | Waypoint
+Primitive = Arc | TurnInPlace | Waypoint | Modes
 
 
 def arc_command(arc: Arc | TurnInPlace) -> DriveCommand:
@@ -184,16 +157,7 @@ def _wrap(a: float) -> float:
 
 
 def _plan_waypoint(pos: np.ndarray, yaw: float, wp: Waypoint) -> Arc | TurnInPlace | None:
-    dx, dy = wp.x - pos[0], wp.y - pos[1]
-    dist = math.hypot(dx, dy)
-    if dist <= wp.tolerance:
-        return None
-    bearing = _wrap(math.atan2(dy, dx) - yaw)  # > 0: goal to the right (y right, §10)
-    if abs(bearing) > math.radians(60.0):
-        return TurnInPlace(bearing)
-    length = min(wp.step, dist)
-    dh = max(-wp.max_turn, min(wp.max_turn, 2.0 * bearing))  # an arc ending on the goal turns 2x bearing
-    return Arc(length, dh)
+    return waypoint_leg(float(pos[0]), float(pos[1]), yaw, wp)
 
 
 class _Loop:
@@ -236,6 +200,14 @@ class _Loop:
             self.last = p.read(self.buf.row(k))
         return out
 
+    def set_options(self, o: DriveOptions) -> None:
+        """New controller parameters between steps (a sequence's mode command): a fresh controller,
+        the commanded odometry carried on."""
+        odo = self.ctrl.odometry
+        self.o = o
+        self.ctrl = Controller(self.plant.geom, o.controller_params())
+        self.ctrl.odometry = odo
+
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
         q = self.last[R_QROOT]
@@ -263,9 +235,19 @@ def run_drive(
     queue: list[Primitive] = list(plan)
     step_id = 0
     wp_steps = 0
+    o_now = o
     while queue:
         prim = queue[0]
         pos, yaw = L.pose()
+        if isinstance(prim, Modes):
+            queue.pop(0)
+            o_now = replace(
+                o_now,
+                trctl=o.trctl and (o_now.trctl if prim.trctl is None else prim.trctl),
+                wheelie=o.wheelie and (o_now.wheelie if prim.wheelie is None else prim.wheelie),
+            )
+            L.set_options(o_now)
+            continue
         if isinstance(prim, Waypoint):
             nxt = _plan_waypoint(pos, yaw, prim) if wp_steps < prim.max_steps else None
             if nxt is None:
@@ -324,6 +306,7 @@ def run_drive(
                 guard = True
                 break
         duration = plant.time - t0
+        step_timeout_s = L.ctrl.timeout  # before the stop cycles, which leave the controller idle
         # stop: wheels held for two cycles
         for _ in range(2):
             L.cycle(None)
@@ -341,9 +324,9 @@ def run_drive(
             "timeout": fault or guard,
             "controller_timeout": fault,
             "rejected": rejected,
-            "controller_timeout_s": L.ctrl.timeout,
+            "controller_timeout_s": step_timeout_s,
             "commanded_odometry": L.ctrl.odometry - odo0,
-            "trctl": bool(o.trctl and not _planar_reason(g, ds, L.ctrl.params)),
+            "trctl": bool(o_now.trctl and not _planar_reason(g, ds, L.ctrl.params)),
             "yaw_start": yaw0,
         })  # fmt: skip
         step_id += 1

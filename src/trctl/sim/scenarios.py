@@ -4,8 +4,9 @@ Ten test groups (Sec. 3); group 8, autonomous navigation among non-traversable o
 (trctl has no hazard avoidance). Sand is a *labelled approximation*: low friction and a soft, lossy
 MuJoCo contact; MuJoCo has no deformable soil, so sinkage, bulldozing and slip-sinkage are missing.
 
-A ``Scenario`` names its terrain (``trctl.terrain.make``), its drive plan (``trctl.sim.drive``
-primitives), the plant preset and any disabled wheel. ``run_scenario`` builds the plant, settles it
+A ``Scenario`` names its terrain (``trctl.terrain.make``), its drive (a packaged drive-sequence file,
+``trctl/data/sequences/*.toml``, as ``trctl.sim.drive`` primitives), the plant preset and any disabled
+wheel. ``run_scenario`` builds the plant, settles it
 and drives it; ``run`` index ``k`` perturbs the start (+/- 2 cm, +/- 0.3 deg, seeded) and seeds the
 sensor noise, like the repeated runs of Sec. 3.
 """
@@ -20,8 +21,9 @@ from typing import Any
 import numpy as np
 
 from ..core.geometry import RoverGeometry
-from .drive import Arc, DriveOptions, DriveResult, Primitive, TurnInPlace, Waypoint, run_drive
+from .drive import Arc, DriveOptions, DriveResult, Primitive, run_drive
 from .mujoco.plant import Plant, PlantConfig, patches_from_terrain
+from .sequences import PackagedPlan
 
 __all__ = ["Scenario", "SCENARIOS", "get", "run_scenario", "scenario_names"]
 
@@ -54,8 +56,9 @@ class Scenario:
         return T.make(name, geom, **p)
 
 
-def _arc(length: float, dh_deg: float = 0.0) -> Callable[[RoverGeometry], list[Primitive]]:
-    return lambda g: [Arc(length, _D(dh_deg))]
+def _seq(name: str) -> Callable[[RoverGeometry], list[Primitive]]:
+    """The drive of a scenario: a packaged sequence file (``trctl/data/sequences/NAME.toml``)."""
+    return PackagedPlan(name)
 
 
 _SAND = "sand: low friction + soft lossy contact (approximation; no deformable soil in MuJoCo)"
@@ -64,23 +67,26 @@ SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in [
         # 1. benign terrain and the dome
-        Scenario("flat-straight", 1, "3 m straight on flat ground", ("flat", {}), _arc(3.0)),
-        Scenario("flat-shallow-arc", 1, "3 m arc turning 10 deg (r 17 m)", ("flat", {}), _arc(3.0, 10.0)),
-        Scenario("flat-medium-arc", 1, "3 m arc turning 45 deg (r 3.8 m)", ("flat", {}), _arc(3.0, 45.0)),
+        Scenario("flat-straight", 1, "3 m straight on flat ground", ("flat", {}), _seq("straight-3m")),
+        Scenario("flat-shallow-arc", 1, "3 m arc turning 10 deg (r 17 m)", ("flat", {}),
+                 _seq("arc-3m-10deg")),
+        Scenario("flat-medium-arc", 1, "3 m arc turning 45 deg (r 3.8 m)", ("flat", {}),
+                 _seq("arc-3m-45deg")),
         Scenario(
             "flat-turn-in-place",
             1,
             "turn in place by 45 deg",
             ("flat", {}),
-            lambda g: [TurnInPlace(_D(45.0))],
+            _seq("turn-45deg"),
         ),
-        Scenario("dome-straight", 1, "RF over the 15 cm dome, 3 m straight", ("dome", {}), _arc(3.0)),
+        Scenario("dome-straight", 1, "RF over the 15 cm dome, 3 m straight", ("dome", {}),
+                 _seq("straight-3m")),
         Scenario(
             "dome-shallow-arc",
             1,
             "LF over the dome on a 10 deg arc",
             ("dome", {"wheel": "LF"}),
-            _arc(3.0, 10.0),
+            _seq("arc-3m-10deg"),
         ),
         # 2-4. sand (approximate) and the sandbag bump
         Scenario(
@@ -88,7 +94,7 @@ SCENARIOS: dict[str, Scenario] = {
             2,
             "all wheels over a 0.3 m, 3 m long sand dune",
             ("bump", {"height": 0.3, "length": 3.0, "friction": 0.55}),
-            _arc(6.0),
+            _seq("straight-6m"),
             approximation=_SAND,
         ),
         Scenario(
@@ -96,7 +102,7 @@ SCENARIOS: dict[str, Scenario] = {
             2,
             "left wheels only over a sand dune",
             ("bump", {"height": 0.3, "length": 3.0, "wheel": "LM", "width": 0.8, "friction": 0.55}),
-            _arc(6.0),
+            _seq("straight-6m"),
             approximation=_SAND,
         ),
         Scenario(
@@ -104,7 +110,7 @@ SCENARIOS: dict[str, Scenario] = {
             3,
             "up a 15 deg sand incline",
             ("slope", {"angle_deg": 15.0, "direction": "up", "friction": 0.6}),
-            _arc(2.0),
+            _seq("straight-2m"),
             approximation=_SAND,
         ),
         Scenario(
@@ -112,7 +118,7 @@ SCENARIOS: dict[str, Scenario] = {
             3,
             "down a 15 deg sand incline",
             ("slope", {"angle_deg": 15.0, "direction": "down", "friction": 0.6}),
-            _arc(2.0),
+            _seq("straight-2m"),
             approximation=_SAND,
         ),
         Scenario(
@@ -120,7 +126,7 @@ SCENARIOS: dict[str, Scenario] = {
             4,
             "over a 10 cm sandbag speed bump",
             ("bump", {"height": 0.1, "length": 0.8, "friction": 0.8}),
-            _arc(4.0),
+            _seq("straight-4m"),
         ),
         # 5-6. slopes and the rigid ramp
         Scenario(
@@ -128,25 +134,26 @@ SCENARIOS: dict[str, Scenario] = {
             5,
             "up a 20 deg slope",
             ("slope", {"angle_deg": 20.0, "direction": "up"}),
-            _arc(2.0),
+            _seq("straight-2m"),
         ),
         Scenario(
             "slope-down-20",
             5,
             "down a 20 deg slope",
             ("slope", {"angle_deg": 20.0, "direction": "down"}),
-            _arc(2.0),
+            _seq("straight-2m"),
         ),
         Scenario(
             "slope-across-20",
             5,
             "across a 20 deg slope",
             ("slope", {"angle_deg": 20.0, "direction": "across"}),
-            _arc(2.0),
+            _seq("straight-2m"),
         ),
-        Scenario("ramp-9", 6, "up, over and down the 9 deg rigid ramp", ("ramp", {}), _arc(6.5)),
+        Scenario("ramp-9", 6, "up, over and down the 9 deg rigid ramp", ("ramp", {}), _seq("straight-6.5m")),
         Scenario(
-            "ramp-9-backward", 6, "the 9 deg ramp driven backward", ("ramp", {"ahead": -7.5}), _arc(-6.5)
+            "ramp-9-backward", 6, "the 9 deg ramp driven backward", ("ramp", {"ahead": -7.5}),
+            _seq("backward-6.5m"),
         ),
         # 7. high-level go-to-waypoint
         Scenario(
@@ -154,7 +161,7 @@ SCENARIOS: dict[str, Scenario] = {
             7,
             "go to (4, 1.5) m through a rock field",
             ("rocks", {"n": 15, "area": (1.5, 4.0, -2.0, 3.0)}),
-            lambda g: [Waypoint(4.0, 1.5)],
+            _seq("waypoint-4-1.5"),
         ),
         # 9. a disabled wheel
         Scenario(
@@ -162,7 +169,7 @@ SCENARIOS: dict[str, Scenario] = {
             9,
             "RR drive locked (dragged), 3 m over the dome",
             ("dome", {}),
-            _arc(3.0),
+            _seq("straight-3m"),
             disabled_wheel=(5, "locked"),
         ),
         # 10. the complex terrain course (Fig. 9)
@@ -171,7 +178,7 @@ SCENARIOS: dict[str, Scenario] = {
             10,
             "10 m arc over 18 high-friction tiles with embedded rocks",
             ("complex", {}),
-            _arc(10.0, 5.0),
+            _seq("arc-10m-5deg"),
             tiles_only=True,
         ),
         # Fig. 13: the LM wheelie configuration
@@ -180,7 +187,7 @@ SCENARIOS: dict[str, Scenario] = {
             10,
             "LF against an embedded rock while LM crests a rock and LR is on flat ground (Fig. 13)",
             ("flat", {}),  # built by wheelie_terrain
-            _arc(1.6),
+            _seq("straight-1.6m"),
             config={"wheelie": True},
         ),
     ]  # fmt: skip
@@ -239,14 +246,20 @@ def run_scenario(
     length_scale: float = 1.0,
     progress: Callable[[float], None] | None = None,
     options: DriveOptions | None = None,
+    plan: list[Primitive] | None = None,
+    terrain: Any = None,
 ) -> tuple[DriveResult, Plant]:
     """Build, settle and drive one scenario (module docstring). ``length_scale`` shortens the drive
     (a CI smoke run); the terrain of ``complex-terrain`` is the same for every run (its seed is fixed)
-    while the start pose and noise depend on ``run``."""
+    while the start pose and noise depend on ``run``. ``plan`` (primitives, e.g. of a sequence file:
+    ``trctl.sim.sequences.primitives``) replaces the scenario's drive, ``terrain`` (a
+    ``trctl.terrain.Terrain``) its terrain."""
     sc = get(scenario) if isinstance(scenario, str) else scenario
     g = geom or RoverGeometry.preset("curiosity")
     cfg = PlantConfig.preset(plant) if isinstance(plant, str) else plant
-    if sc.name == "wheelie":
+    if terrain is not None:
+        terr = terrain
+    elif sc.name == "wheelie":
         terr = wheelie_terrain(g)
     else:
         terr = sc.make_terrain(g)
@@ -258,7 +271,7 @@ def run_scenario(
     p.settle(2.0)
     if sc.disabled_wheel is not None:
         p.disable_wheel(*sc.disabled_wheel)
-    plan = sc.plan(g)
+    plan = sc.plan(g) if plan is None else list(plan)
     if length_scale != 1.0:
         plan = [Arc(a.length * length_scale, a.delta_heading * length_scale) if isinstance(a, Arc) else a
                 for a in plan]  # fmt: skip
