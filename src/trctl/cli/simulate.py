@@ -82,8 +82,10 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
             else:
                 sc = Scenario(seq.name or Path(plan_file).stem, 0, seq.description,
                               (terrain_name or "flat", {}), lambda _g: [])  # fmt: skip
-            if terrain_file or terrain_name:
-                kw["terrain"] = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g)
+            if terrain_file:
+                kw["terrain"] = T.load(terrain_file)
+            elif terrain_name:
+                kw["terrain"] = T.make(terrain_name, geom=g)
             o = DriveOptions(trctl=trctl_on, wheelie=wheelie, params=seq.controller_params())
             kw.update(geom=g, plan=primitives(seq), options=o)
         else:

@@ -262,11 +262,13 @@ def simulate(
     distance: float = 2.0,
     angle: float | None = None,
     spacing: float = 1e-3,
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> KinematicRun:
     """Settle the rover along ``cmd``'s path over ``terrain`` and derive its ideal signals.
 
     ``distance``: travel of O (m) for straight and arcs; ``angle``: yaw (rad, > 0) for a turn in
     place (``distance`` then is the farthest wheel's arc). ``spacing``: sample interval (m of travel).
+    ``start``: world (x, y, yaw) of O at the start (conventions §10; default the origin, heading +x).
     Raises ``ValueError`` for bad arguments; a pose that cannot be solved is flagged (``converged``),
     never returned as if valid.
     """
@@ -287,6 +289,12 @@ def simulate(
         raise ValueError(f"distance: {distance} m is shorter than one spacing ({spacing} m)")
     k = np.arange(-FD_PAD, n + FD_PAD, dtype=float)
     x, y, yaw_u, s, t = path_poses(geom, cmd, k, spacing)
+    x0, y0, yaw0 = (float(v) for v in start)
+    if not all(map(math.isfinite, (x0, y0, yaw0))):
+        raise ValueError(f"start: must be a finite (x, y, yaw), got {start!r}")
+    if (x0, y0, yaw0) != (0.0, 0.0, 0.0):
+        c, sn = math.cos(yaw0), math.sin(yaw0)
+        x, y, yaw_u = x0 + c * x - sn * y, y0 + sn * x + c * y, yaw_u + yaw0
     ci = frames.cmd_in(geom, cmd)
     planar = planar_internal(geom, ci)
     psi_i = planar.psi
