@@ -45,6 +45,9 @@ __all__ = ["kinematic"]
     help="Travel of O, m (for a turn: of the farthest wheel).",
 )
 @click.option("--spacing", type=float, default=1e-3, show_default=True, help="Settling interval, m.")
+@click.option("--plan", "plan_file", type=click.Path(dir_okay=False), default=None,
+              help="Drive-sequence file: the controller drives it at 8 Hz over the terrain (its rover; "
+                   "--out gets the telemetry, no figure).")  # fmt: skip
 @click.option(
     "--out",
     "out",
@@ -61,12 +64,17 @@ __all__ = ["kinematic"]
     help="Fig. 7-style figure (ideal rates beside the algorithm's).",
 )
 def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kind, radius, backward,
-              distance, spacing, out, png):  # fmt: skip
-    """Settle the rover along a path over a terrain (Sec. 2.8): ideal rates vs TRCTL's output."""
+              distance, spacing, plan_file, out, png):  # fmt: skip
+    """Settle the rover along a path over a terrain (Sec. 2.8): ideal rates vs TRCTL's output. With
+    ``--plan FILE`` the controller drives a drive-sequence file over the terrain instead
+    (``trctl.sim.kinematic_drive``)."""
     from .. import terrain as T
     from ..analysis.plots import fig7
     from ..sim.kinematic import simulate
 
+    if plan_file is not None:
+        _drive_plan(plan_file, terrain_name, terrain_file, wheel, spacing, out)
+        return
     g = load_geometry(preset, geometry_file)
     d = -1 if backward else 1
     cmd = {
@@ -101,3 +109,36 @@ def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kin
         f"of the cap (worst {err.worst_wheel}); contact angle max {err.eta_max_deg:.2f} deg"
     )
     click.echo(f"wrote {out} and {png}")
+
+
+def _drive_plan(plan_file: str, terrain_name: str, terrain_file: str | None, wheel: str | None,
+                spacing: float, out: str) -> None:  # fmt: skip
+    """``kinematic --plan``: the sequence driven by the controller; telemetry to ``out``."""
+    from .. import terrain as T
+    from ..control.sequence import DriveSequence
+    from ..io.telemetry import mean_speed_ratio
+    from ..sim.kinematic_drive import drive_sequence
+
+    try:
+        seq = DriveSequence.load(plan_file)
+        g = seq.geometry_model()
+        kw = {} if wheel is None else {"wheel": wheel}
+        t = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g, **kw)
+        if not (math.isfinite(spacing) and 0 < spacing <= 0.05):
+            raise ValueError(f"--spacing: must lie in (0, 0.05] m, got {spacing!r}")
+        r = drive_sequence(seq, t, geom=g, spacing=max(spacing, 2e-3))
+        r.save(out)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+    for st in r.steps:
+        click.echo(
+            f"step {st['step']:>5} {st['kind']:<13} {st['length']:7.3f} m "
+            f"{math.degrees(st['delta_heading']):7.2f} deg"
+            f"  {st['duration']:7.2f} s (planar {st['nominal_duration']:7.2f} s, timeout "
+            f"{st['controller_timeout_s']:.2f} s){'  TIMEOUT' if st['timeout'] else ''}"
+            f"{'  ' + st['rejected'] if st['rejected'] else ''}"
+        )
+    dur = sum(st["duration"] for st in r.steps)
+    click.echo(f"{seq.name or plan_file} over {r.terrain_name} ({g.name}): {len(r.steps)} step(s), "
+               f"{dur:.1f} s driving, mean speed ratio {mean_speed_ratio(r.telemetry):.3f}")  # fmt: skip
+    click.echo(f"wrote {out}")
