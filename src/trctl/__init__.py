@@ -18,10 +18,10 @@ from .core.contact import ContactAngles, contact_angles, contact_angles_for_velo
 from .core.geometry import WHEEL_NAMES, RoverGeometry, Wheel
 from .core.rates import WheelRates, wheel_rates, wheel_rates_for_velocity
 from .core.state import DriveCommand, RoverState
-
-__version__ = "0.1.0"
+from .core.version import __version__
 
 __all__ = [
+    "__version__",
     "ContactAngles",
     "Controller",
     "ControllerOutput",

@@ -20,6 +20,7 @@ COMMANDS: dict[str, str] = {
     "info": "trctl.cli.info:info",
     "kinematic": "trctl.cli.kinematic:kinematic",
     "replay": "trctl.cli.replay:replay",
+    "scenarios": "trctl.cli.scenarios:scenarios",
     "simulate": "trctl.cli.simulate:simulate",
 }
 

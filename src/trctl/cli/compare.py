@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -10,7 +9,7 @@ import click
 __all__ = ["compare"]
 
 
-@click.command("compare")
+@click.command("compare", short_help="Compare TRCTL off and on over a scenario's runs.")
 @click.option("--scenario", default="complex-terrain", show_default=True, help="Scenario name.")
 @click.option(
     "--runs", default=3, show_default=True, type=click.IntRange(1, 20), help="Runs each, off and on."
@@ -26,6 +25,7 @@ __all__ = ["compare"]
 def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
     """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
     from ..analysis.compare import format_table, plot_cdfs, run_comparison
+    from ..io.strict_json import dumps
     from ..sim.scenarios import scenario_names
 
     if scenario not in scenario_names():
@@ -35,5 +35,5 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
     out.mkdir(parents=True, exist_ok=True)
     click.echo(format_table(c))
     pngs = plot_cdfs(off, on, out)
-    (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=1, default=float))
+    (out / "comparison.json").write_text(dumps(c.to_dict(), indent=1))
     click.echo(f"wrote {out / 'comparison.json'}, " + ", ".join(str(p) for p in pngs))

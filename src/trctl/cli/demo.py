@@ -43,7 +43,7 @@ def _lf_climb_state(g, p, slope_deg: float):
                       rho=[0.0, 0.0], rho_dot=u[4:6], psi=p.psi)  # fmt: skip
 
 
-@click.command()
+@click.command("demo", short_help="Drive the complex-terrain course, TRCTL off and on.")
 @with_geometry
 @click.option(
     "--radius",
@@ -70,10 +70,10 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
 
     g = load_geometry(preset, geometry_file)
     if not quick:
-        import json
         from pathlib import Path
 
         from ..analysis.compare import format_table, plot_cdfs, run_comparison
+        from ..io import strict_json
 
         if g.reversed:
             raise click.ClickException("the physics testbed does not support reversed rovers; use --quick")
@@ -84,7 +84,7 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         plot_cdfs(off, on, out)
-        (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=1, default=float))
+        (out / "comparison.json").write_text(strict_json.dumps(c.to_dict(), indent=1))
         click.echo(f"plots and JSON in {out}/")
         return
     cmd = DriveCommand(radius, 1)

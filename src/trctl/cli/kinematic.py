@@ -13,7 +13,7 @@ from .options import load_geometry, with_geometry
 __all__ = ["kinematic"]
 
 
-@click.command(name="kinematic")
+@click.command(name="kinematic", short_help="Settle the rover along a path over a terrain.")
 @with_geometry
 @click.option(
     "--terrain",

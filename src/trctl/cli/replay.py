@@ -3,19 +3,18 @@
 
 from __future__ import annotations
 
-import json
-
 import click
 
 from ..analysis.replay import replay as run_replay
 from ..analysis.replay import summary
 from ..control.params import ControllerParams
+from ..io.strict_json import dumps
 from .options import load_geometry, with_geometry
 
 __all__ = ["replay"]
 
 
-@click.command("replay")
+@click.command("replay", short_help="Run the controller over a recorded sensor log.")
 @click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False))
 @click.option(
     "--out",
@@ -59,14 +58,14 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
         res = run_replay(table.columns, g, params)
     except (LogError, ValueError) as e:
         raise click.ClickException(f"{input_path}: {e}" if input_path not in str(e) else str(e)) from None
-    meta = {"source": str(input_path), "rover": g.name, "params": json.dumps(params.to_dict())}
+    meta = {"source": str(input_path), "rover": g.name, "params": dumps(params.to_dict())}
     try:
         write_table(out_path, res.columns, metadata=meta, topic="telemetry")
     except (LogError, ValueError, OSError) as e:
         raise click.ClickException(f"{out_path}: {e}") from None
     s = summary(res)
     if as_json:
-        click.echo(json.dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))
+        click.echo(dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))
         return
     msr = s["mean_speed_ratio"]
     click.echo(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -12,7 +11,7 @@ import numpy as np
 __all__ = ["simulate"]
 
 
-@click.command("simulate")
+@click.command("simulate", short_help="Run one scenario on the physics testbed.")
 @click.option("--scenario", required=True, help="Scenario name (trctl.sim.scenarios).")
 @click.option("--trctl/--no-trctl", "trctl_on", default=True, show_default=True)
 @click.option("--wheelie/--no-wheelie", default=True, show_default=True, help="Wheelie suppression.")
@@ -35,6 +34,7 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
+    from ..io.strict_json import dumps
     from ..sim.drive import telemetry_table
     from ..sim.scenarios import get, run_scenario
 
@@ -50,13 +50,13 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
     if out.suffix.lower() == ".npz":
         np.savez_compressed(out, **r.samples)
     else:
-        md = {k: json.dumps(v, default=float) for k, v in summary.items() if k != "steps"}
+        md = {k: v if isinstance(v, str) else dumps(v) for k, v in summary.items() if k != "steps"}
         try:
             write_table(out, telemetry_table(r), metadata=md)
         except ValueError as e:
             raise click.ClickException(str(e)) from None
     side = out.with_suffix(".json")
-    side.write_text(json.dumps(summary, indent=1, default=float))
+    side.write_text(dumps(summary, indent=1))
     s = r.samples
     m = s["driving"]
     load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()

@@ -359,7 +359,7 @@ def _log_times(cols: dict[str, np.ndarray], n: int) -> np.ndarray:
 def _write_mcap(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str, str], topic: str) -> None:
     from mcap.writer import Writer
 
-    from .. import __version__
+    from ..core.version import __version__
 
     n = len(next(iter(cols.values()))) if cols else 0
     w = Writer(f)

@@ -228,11 +228,11 @@ class KinematicRun:
         return {k: np.ascontiguousarray(v) for k, v in c.items()}
 
     def metadata(self) -> dict[str, str]:
-        import json
+        from ..io.strict_json import dumps
 
         return {
             "rover": self.geom.name,
-            "terrain": json.dumps(self.terrain.to_dict()),
+            "terrain": dumps(self.terrain.to_dict()),
             "radius": repr(self.cmd.radius),
             "direction": str(self.cmd.direction),
             "spacing_m": repr(self.spacing),
