@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import click
 
@@ -17,7 +18,7 @@ def scenarios(as_json: bool) -> None:
     the ground test (sand)."""
     from ..sim.scenarios import SCENARIOS
 
-    rows = [
+    rows: list[dict[str, Any]] = [
         {"name": s.name, "group": s.group, "description": s.description, "approximation": s.approximation}
         for s in SCENARIOS.values()
     ]
