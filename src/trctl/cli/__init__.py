@@ -15,8 +15,10 @@ __all__ = ["main", "COMMANDS"]
 
 #: verb -> "module:function" of a click command, imported on first use.
 COMMANDS: dict[str, str] = {
+    "bag": "trctl.cli.bag:bag",
     "compare": "trctl.cli.compare:compare",
     "demo": "trctl.cli.demo:demo",
+    "geometry": "trctl.cli.geometry:geometry",
     "info": "trctl.cli.info:info",
     "kinematic": "trctl.cli.kinematic:kinematic",
     "replay": "trctl.cli.replay:replay",

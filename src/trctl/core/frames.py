@@ -99,3 +99,64 @@ def attitude_out(geom: RoverGeometry, roll, pitch, yaw_internal):
     if not geom.reversed:
         return roll, pitch, yaw_internal
     return -roll, -pitch, yaw_internal - math.pi
+
+
+# ---------------------------------------------------------------------------------------- ROS (REP 103)
+#: REP 103 body axes (x forward, y left, z up) to trctl's (x forward, y right, z down), and back: the
+#: same diagonal matrix S = diag(1, -1, -1) (conventions §11).
+ROS_AXES = np.array([1.0, -1.0, -1.0])
+
+
+def ros_vector_in(v: np.ndarray) -> np.ndarray:
+    """A REP 103 body vector ``(..., 3)`` (angular velocity, velocity) in trctl's body axes (§11): the y
+    and z components flip. Its own inverse (``ros_vector_out``)."""
+    return np.asarray(v, dtype=float) * ROS_AXES
+
+
+ros_vector_out = ros_vector_in
+
+
+def ros_attitude_in(q_xyzw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roll, pitch, yaw (trctl, §10) of REP 103 orientations ``(N, 4)`` as ROS orders them (x, y, z, w):
+    the body and world frames both turn by S (§11), ``wd R_bd = S R_ros S``, so roll is kept and pitch
+    and yaw change sign."""
+    from .rotations import euler_zyx, quat_to_matrix
+
+    q = np.asarray(q_xyzw, dtype=float).reshape(-1, 4)
+    R = quat_to_matrix(q[:, [3, 0, 1, 2]])
+    R = R * ROS_AXES[:, None] * ROS_AXES[None, :]
+    return euler_zyx(R)
+
+
+def ros_attitude_out(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """REP 103 orientation quaternions ``(N, 4)`` (x, y, z, w) of trctl attitudes (§10, §11)."""
+    r, p, y = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (roll, pitch, yaw))
+    # S R_z(y) R_y(p) R_x(r) S = R_z(-y) R_y(-p) R_x(r): a Z-Y-X quaternion product
+    hr, hp, hy = r / 2, -p / 2, -y / 2
+    cr, sr, cp, sp, cy, sy = np.cos(hr), np.sin(hr), np.cos(hp), np.sin(hp), np.cos(hy), np.sin(hy)
+    w = cy * cp * cr + sy * sp * sr
+    x = cy * cp * sr - sy * sp * cr
+    yy = cy * sp * cr + sy * cp * sr
+    z = sy * cp * cr - cy * sp * sr
+    return np.stack([x, yy, z, w], axis=-1)
+
+
+def twist_radius(v: float, omega_z_ros: float) -> float:
+    """trctl's signed turn radius (§6) of a REP 103 Twist (linear.x ``v``, angular.z ``omega_z_ros``, > 0
+    turns left): trctl's omega_z is ``-omega_z_ros``, so ``r = v / omega_z = -v / omega_z_ros``
+    (inf straight, 0 turn in place)."""
+    if omega_z_ros == 0.0:
+        return math.inf
+    return -v / omega_z_ros
+
+
+def twist_step(v: float, omega_z_ros: float, duration: float) -> tuple[float, float]:
+    """The step (length m, delta heading rad, > 0 right; §6) of a Twist held for ``duration`` s
+    (§11): ``length = v T``, ``delta_heading = -omega_z_ros T``; ``v = 0`` is a turn in place."""
+    return v * duration, -omega_z_ros * duration
+
+
+def step_twist(length: float, delta_heading: float, duration: float) -> tuple[float, float]:
+    """The Twist (linear.x, angular.z REP 103) that drives a step in ``duration`` s; inverse of
+    ``twist_step``."""
+    return length / duration, -delta_heading / duration
