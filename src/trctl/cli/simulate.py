@@ -24,14 +24,20 @@ __all__ = ["simulate"]
 @click.option(
     "--out", "out_path", default="telemetry.parquet", show_default=True, type=click.Path(dir_okay=False)
 )
+@click.option("--sensors", "sensors_path", default=None, type=click.Path(dir_okay=False),
+              help="Sensor log to write (trctl replay's schema; default: OUT with .sensors before the "
+              "extension, .parquet for .npz).")  # fmt: skip
 @click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
               help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
 def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
-             out_path: str, plot_path: str | None) -> None:  # fmt: skip
+             out_path: str, sensors_path: str | None, plot_path: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
-    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it."""
+    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
+    and the sensor log the controller read (gyro, attitude, suspension, steering, currents, steps; the
+    schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
+    it reproduces the run's commands."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
     from ..io.strict_json import dumps
@@ -55,6 +61,17 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
             write_table(out, telemetry_table(r), metadata=md)
         except ValueError as e:
             raise click.ClickException(str(e)) from None
+    sens = (
+        Path(sensors_path)
+        if sensors_path
+        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
+    )
+    smd = {"scenario": sc.name, "rover": r.geometry_name, "plant": plant, "run": dumps(run_idx),
+           "params": dumps(r.options.controller_params().to_dict())}  # fmt: skip
+    try:
+        write_table(sens, r.sensors, metadata=smd, topic="sensors")
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
     side = out.with_suffix(".json")
     side.write_text(dumps(summary, indent=1))
     s = r.samples
@@ -67,7 +84,7 @@ def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: 
                f"R {math.degrees(s['rho'][:, 1].max()):.1f} deg")  # fmt: skip
     if sc.approximation:
         click.echo(f"note: {sc.approximation}")
-    click.echo(f"wrote {out} and {side}")
+    click.echo(f"wrote {out}, {side} and the sensor log {sens}")
     if plot_path:
         from ..analysis.wheelie_plot import plot_time_history
 

@@ -141,14 +141,14 @@ def load_points(path: str | Path) -> tuple[RoverGeometry, list[str], dict[str, A
     pts = data.get("points")
     if not isinstance(pts, dict):
         raise ValueError(f"{p}: missing [points] table ({', '.join(_POINT_KEYS)})")
+    extra = sorted(set(pts) - set(_POINT_KEYS))
+    if extra:
+        raise ValueError(f"{p}: unknown point(s) {extra}; known points are {list(_POINT_KEYS)}")
     missing = [k for k in _POINT_KEYS if k not in pts] + [
         k for k in ("wheel_radius", "theta_dot_max") if k not in data
     ]
     if missing:
         raise ValueError(f"{p}: missing key(s) {missing}")
-    extra = sorted(set(pts) - set(_POINT_KEYS))
-    if extra:
-        raise ValueError(f"{p}: unknown point(s) {extra}; known points are {list(_POINT_KEYS)}")
     try:
         coords = {k: _triple(k, pts[k]) for k in _POINT_KEYS}
         kw = {k: data[k] for k in _OPTIONAL if k in data}

@@ -44,6 +44,7 @@ __all__ = [
     "run_drive",
     "arc_command",
     "telemetry_table",
+    "sensor_columns",
 ]
 
 
@@ -147,6 +148,8 @@ class DriveResult:
     the telemetry record in force.
     ``steps``: per step a dict (kind, commanded length / delta heading, achieved, duration, timeout).
     ``telemetry``: column table of the controller's 8 Hz records (``trctl.telemetry`` fields).
+    ``sensors``: the controller's inputs, one row per cycle, in ``trctl replay``'s sensor-log schema
+    (``sensor_columns``): replaying them reproduces ``telemetry``'s commands.
     """
 
     samples: dict[str, np.ndarray]
@@ -156,6 +159,7 @@ class DriveResult:
     geometry_name: str
     telemetry: dict[str, np.ndarray] = field(default_factory=dict)
     raw: np.ndarray | None = field(default=None, repr=False)
+    sensors: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __getitem__(self, k: str) -> np.ndarray:
         return self.samples[k]
@@ -210,6 +214,7 @@ class _Loop:
         self.per_cycle = self.n_ctrl // n_samp
         self.ctrl = Controller(plant.geom, o.controller_params())
         self.records: list[dict] = []
+        self.inputs: list[ControllerSample] = []
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
         self.last = plant.read()  # the latest raw row (the state the next cycle senses)
@@ -219,14 +224,14 @@ class _Loop:
         p, o = self.plant, self.o
         s = p.sensors(self.last)  # the latest sample is the current state
         nan2 = (math.nan, math.nan)
-        out = self.ctrl.step(
-            ControllerSample(
-                time=s.t, omega=tuple(s.omega), roll=s.roll, pitch=s.pitch, yaw=s.yaw, beta=s.beta,
-                rho=tuple(s.rho), beta_dot=s.beta_dot if o.measured_rates else math.nan,
-                rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
-                current=tuple(s.drive_current), step=step,
-            )
+        sample = ControllerSample(
+            time=s.t, omega=tuple(s.omega), roll=s.roll, pitch=s.pitch, yaw=s.yaw, beta=s.beta,
+            rho=tuple(s.rho), beta_dot=s.beta_dot if o.measured_rates else math.nan,
+            rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
+            current=tuple(s.drive_current), step=step,
         )  # fmt: skip
+        self.inputs.append(sample)
+        out = self.ctrl.step(sample)
         k = len(self.records)
         self.records.append(out.telemetry)
         self.driving.append(bool(out.driving))
@@ -380,7 +385,47 @@ def _result(L: _Loop, steps: list[dict], o: DriveOptions) -> DriveResult:
         s["rate_cmd"] = s["eta"] = np.zeros((0, 6))
         s["wheelie"] = np.zeros((0, 4), dtype=bool)
     s["cycle"] = cyc.copy()
-    return DriveResult(s, steps, o, p.cfg.name, p.geom.name, telemetry=cols, raw=raw.copy())
+    return DriveResult(s, steps, o, p.cfg.name, p.geom.name, telemetry=cols, raw=raw.copy(),
+                       sensors=sensor_columns(L.inputs))  # fmt: skip
+
+
+_SUFFIXES = ("lf", "rf", "lm", "rm", "lr", "rr")  # wheel order (conventions §2)
+
+
+def sensor_columns(samples: Sequence[ControllerSample]) -> dict[str, np.ndarray]:
+    """The controller inputs of a run as a sensor log in ``trctl replay``'s schema (the columns of
+    ``trctl.analysis.replay.SENSOR_COLUMNS`` and the measured-rate columns): gyro, attitude,
+    suspension, steering, currents and the step (``step_id`` -1, length and delta heading 0 while not
+    driving), one row per control cycle, user frame."""
+    n = len(samples)
+    f = np.full((n, 25), np.nan)
+    sid = np.full(n, -1, dtype=np.int64)
+    for i, x in enumerate(samples):
+        f[i, 0:3] = x.omega
+        f[i, 3:6] = (x.roll, x.pitch, x.yaw)
+        f[i, 6] = x.beta
+        f[i, 7:9] = x.rho
+        f[i, 9] = x.beta_dot
+        f[i, 10:12] = x.rho_dot
+        f[i, 12:18] = x.steer
+        f[i, 18:24] = x.current
+        f[i, 24] = x.time
+        if x.step is not None:
+            sid[i] = x.step.step_id
+    L = np.array([x.step.length if x.step is not None else 0.0 for x in samples])
+    dh = np.array([x.step.delta_heading if x.step is not None else 0.0 for x in samples])
+    cols: dict[str, np.ndarray] = {"time": f[:, 24].copy()}
+    for j, k in enumerate(("omega_x", "omega_y", "omega_z", "roll", "pitch", "yaw")):
+        cols[k] = f[:, j].copy()
+    cols["differential"], cols["bogie_l"], cols["bogie_r"] = f[:, 6].copy(), f[:, 7].copy(), f[:, 8].copy()
+    for j, w in enumerate(_SUFFIXES):
+        cols[f"steer_{w}"] = f[:, 12 + j].copy()
+    for j, w in enumerate(_SUFFIXES):
+        cols[f"current_{w}"] = f[:, 18 + j].copy()
+    cols["step_id"], cols["step_length"], cols["step_delta_heading"] = sid, L, dh
+    cols["differential_rate"], cols["bogie_l_rate"] = f[:, 9].copy(), f[:, 10].copy()
+    cols["bogie_r_rate"] = f[:, 11].copy()
+    return cols
 
 
 def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
