@@ -23,6 +23,7 @@ from .core.version import VERSION
 __version__ = VERSION
 
 __all__ = [
+    "__version__",
     "ContactAngles",
     "Controller",
     "ControllerOutput",
@@ -41,5 +42,4 @@ __all__ = [
     "planar_rates",
     "wheel_rates",
     "wheel_rates_for_velocity",
-    "__version__",
 ]

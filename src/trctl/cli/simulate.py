@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -12,20 +11,7 @@ import numpy as np
 __all__ = ["simulate"]
 
 
-def _strict(x: object) -> object:
-    """``x`` with non-finite floats as ``None`` (strict JSON) and numpy scalars as Python numbers."""
-    if isinstance(x, dict):
-        return {k: _strict(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_strict(v) for v in x]
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
-@click.command("simulate")
+@click.command("simulate", short_help="Run one scenario or drive-sequence file on the physics testbed.")
 @click.option("--scenario", default=None, help="Scenario name (trctl.sim.scenarios).")
 @click.option("--plan", "plan_file", default=None, type=click.Path(dir_okay=False),
               help="Drive-sequence file: its rover and steps replace the scenario's drive.")  # fmt: skip
@@ -44,21 +30,28 @@ def _strict(x: object) -> object:
 @click.option(
     "--out", "out_path", default="telemetry.parquet", show_default=True, type=click.Path(dir_okay=False)
 )
+@click.option("--sensors", "sensors_path", default=None, type=click.Path(dir_okay=False),
+              help="Sensor log to write (trctl replay's schema; default: OUT with .sensors before the "
+              "extension, .parquet for .npz).")  # fmt: skip
 @click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
               help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
 def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | None, terrain_file: str | None,
              trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
-             out_path: str, plot_path: str | None) -> None:  # fmt: skip
+             out_path: str, sensors_path: str | None, plot_path: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
-    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it.
+    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
+    and the sensor log the controller read (gyro, attitude, suspension, steering, currents, steps; the
+    schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
+    it reproduces the run's commands.
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
     ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
+    from ..io.strict_json import dumps
     from ..sim.drive import telemetry_table
     from ..sim.scenarios import get, run_scenario
 
@@ -102,13 +95,24 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     if out.suffix.lower() == ".npz":
         np.savez_compressed(out, allow_pickle=False, **r.samples)
     else:
-        md = {k: json.dumps(v, default=float) for k, v in summary.items() if k != "steps"}
+        md = {k: v if isinstance(v, str) else dumps(v) for k, v in summary.items() if k != "steps"}
         try:
             write_table(out, telemetry_table(r), metadata=md)
         except ValueError as e:
             raise click.ClickException(str(e)) from None
+    sens = (
+        Path(sensors_path)
+        if sensors_path
+        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
+    )
+    smd = {"scenario": sc.name, "rover": r.geometry_name, "plant": plant, "run": dumps(run_idx),
+           "params": dumps(r.options.controller_params().to_dict())}  # fmt: skip
+    try:
+        write_table(sens, r.sensors, metadata=smd, topic="sensors")
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
     side = out.with_suffix(".json")
-    side.write_text(json.dumps(_strict(summary), indent=1, allow_nan=False))
+    side.write_text(dumps(summary, indent=1))
     s = r.samples
     m = s["driving"]
     load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()
@@ -119,7 +123,7 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
                f"R {math.degrees(s['rho'][:, 1].max()):.1f} deg")  # fmt: skip
     if sc.approximation:
         click.echo(f"note: {sc.approximation}")
-    click.echo(f"wrote {out} and {side}")
+    click.echo(f"wrote {out}, {side} and the sensor log {sens}")
     if plot_path:
         from ..analysis.wheelie_plot import plot_time_history
 

@@ -68,10 +68,12 @@ SCENARIOS: dict[str, Scenario] = {
     for s in [
         # 1. benign terrain and the dome
         Scenario("flat-straight", 1, "3 m straight on flat ground", ("flat", {}), _seq("straight-3m")),
-        Scenario("flat-shallow-arc", 1, "3 m arc turning 10 deg (r 17 m)", ("flat", {}),
-                 _seq("arc-3m-10deg")),
-        Scenario("flat-medium-arc", 1, "3 m arc turning 45 deg (r 3.8 m)", ("flat", {}),
-                 _seq("arc-3m-45deg")),
+        Scenario(
+            "flat-shallow-arc", 1, "3 m arc turning 10 deg (r 17 m)", ("flat", {}), _seq("arc-3m-10deg")
+        ),
+        Scenario(
+            "flat-medium-arc", 1, "3 m arc turning 45 deg (r 3.8 m)", ("flat", {}), _seq("arc-3m-45deg")
+        ),
         Scenario(
             "flat-turn-in-place",
             1,
@@ -79,8 +81,9 @@ SCENARIOS: dict[str, Scenario] = {
             ("flat", {}),
             _seq("turn-45deg"),
         ),
-        Scenario("dome-straight", 1, "RF over the 15 cm dome, 3 m straight", ("dome", {}),
-                 _seq("straight-3m")),
+        Scenario(
+            "dome-straight", 1, "RF over the 15 cm dome, 3 m straight", ("dome", {}), _seq("straight-3m")
+        ),
         Scenario(
             "dome-shallow-arc",
             1,
@@ -152,7 +155,10 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario("ramp-9", 6, "up, over and down the 9 deg rigid ramp", ("ramp", {}), _seq("straight-6.5m")),
         Scenario(
-            "ramp-9-backward", 6, "the 9 deg ramp driven backward", ("ramp", {"ahead": -7.5}),
+            "ramp-9-backward",
+            6,
+            "the 9 deg ramp driven backward",
+            ("ramp", {"ahead": -7.5}),
             _seq("backward-6.5m"),
         ),
         # 7. high-level go-to-waypoint
