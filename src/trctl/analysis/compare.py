@@ -28,6 +28,9 @@ __all__ = [
     "compare_runs",
     "format_table",
     "plot_cdfs",
+    "pool",
+    "slip",
+    "wheelie_counts",
 ]
 
 GROUPS = {"all": [0, 1, 2, 3, 4, 5], "front": [0, 1], "middle": [2, 3], "rear": [4, 5]}
@@ -72,7 +75,8 @@ class Comparison:
         return d
 
 
-def _pool(results, key: str) -> np.ndarray:
+def pool(results, key: str) -> np.ndarray:
+    """|``key``| samples (N, 6) of ``DriveResult`` s, pooled over runs: driving and on the course."""
     parts = []
     for r in results:
         s = r.samples
@@ -81,7 +85,8 @@ def _pool(results, key: str) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, 6))
 
 
-def _slip(results, R_w: float) -> np.ndarray:
+def slip(results, R_w: float) -> np.ndarray:
+    """Slip per wheel, ``1 - distance of O / wheel path`` over the driving samples, mean over runs."""
     out = []
     for r in results:
         s = r.samples
@@ -130,8 +135,8 @@ def _mbit_per_m(results) -> float:
 
 def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
     """Fig. 12 metrics from lists of ``DriveResult`` with TRCTL off and on."""
-    lo, ln = _pool(off, "resultant"), _pool(on, "resultant")
-    to, tn = _pool(off, "torque"), _pool(on, "torque")
+    lo, ln = pool(off, "resultant"), pool(on, "resultant")
+    to, tn = pool(off, "torque"), pool(on, "torque")
     groups = {}
     for gname, idx in GROUPS.items():
         a, b = float(lo[:, idx].mean()), float(ln[:, idx].mean())
@@ -145,7 +150,7 @@ def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
         scenario=scenario, runs=len(on),
         load_off=lo.mean(0).tolist(), load_on=ln.mean(0).tolist(),
         torque_off=to.mean(0).tolist(), torque_on=tn.mean(0).tolist(), groups=groups,
-        slip_off=_slip(off, R_w).tolist(), slip_on=_slip(on, R_w).tolist(),
+        slip_off=slip(off, R_w).tolist(), slip_on=slip(on, R_w).tolist(),
         yaw_error_off_deg=_yaw_err(off), yaw_error_on_deg=_yaw_err(on),
         duration_off=dur_off, duration_on=dur_on, speed_ratio=dur_off / dur_on if dur_on else math.nan,
         wheelies_off=wheelie_counts(off), wheelies_on=wheelie_counts(on), timeouts=timeouts,
@@ -199,7 +204,7 @@ def plot_cdfs(off: list, on: list, out_dir: Path, wheel: int = 5) -> list[Path]:
     ):
         fig, ax = plt.subplots(figsize=(5, 3.5))
         for res, col, lab in ((off, "red", "TRCTL off"), (on, "green", "TRCTL on")):
-            v = np.sort(_pool(res, key)[:, wheel])
+            v = np.sort(pool(res, key)[:, wheel])
             if v.size:
                 ax.plot(v, np.arange(1, v.size + 1) / v.size, color=col, label=lab)
         ax.set_xlabel(f"{WHEEL_NAMES[wheel]} {what} [{unit}]")

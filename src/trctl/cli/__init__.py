@@ -15,6 +15,7 @@ __all__ = ["main", "COMMANDS"]
 
 #: verb -> "module:function" of a click command, imported on first use.
 COMMANDS: dict[str, str] = {
+    "campaign": "trctl.cli.campaign:campaign",
     "compare": "trctl.cli.compare:compare",
     "demo": "trctl.cli.demo:demo",
     "info": "trctl.cli.info:info",

@@ -9,9 +9,15 @@ import numpy as np
 
 from .shapes import Composite, Feature, Flat, Plane, Profile, Strip, Terrain, finite_value, parse_bounds
 
-__all__ = ["TERRAIN_NAMES", "make"]
+__all__ = ["COURSE_DEFAULTS", "TERRAIN_NAMES", "make"]
 
-TERRAIN_NAMES = ("flat", "dome", "ramp", "slope", "bump", "step", "complex", "rocks", "profile")
+TERRAIN_NAMES = (
+    "flat", "dome", "ramp", "slope", "bump", "step", "complex", "complex-course", "rocks", "profile",
+)  # fmt: skip
+
+#: The random layout of ``complex-course`` (``make``): tile-position jitter (m, uniform +/-), per-side
+#: rock-position jitter (m, uniform +/-) and per-side relative rock-height jitter (uniform +/-).
+COURSE_DEFAULTS = {"spacing_jitter": 0.15, "rock_jitter": 0.03, "height_jitter": 0.15}
 
 
 def _track(geom: Any, wheel: str | int) -> tuple[float, float]:
@@ -66,6 +72,14 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
     - ``complex``: the Fig. 9 course — ``n_tiles`` (18) flush tiles (``tile_size`` 0.6 m, friction 1)
       at ``spacing`` (1 m) along the left and right wheel tracks, left/right symmetric, each with
       embedded rocks (spherical caps, heights ``rock_heights`` 0.04-0.16 m) drawn from ``seed``.
+    - ``complex-course``: a procedural Fig. 9 course, one draw per ``seed`` (default 0): the ``complex``
+      parameters, plus ``rocks_per_tile`` (1, 3) (inclusive range, uniform), ``height_distribution``
+      "uniform" (default) or "loguniform" over ``rock_heights``, and the random layout
+      ``spacing_jitter`` (tile centres moved along x by up to +/- 0.15 m, the same on both sides as on
+      the testbed), ``rock_jitter`` (each side's rock moved by up to +/- 0.03 m in x and y) and
+      ``height_jitter`` (each side's rock height scaled by up to +/- 15 %): the sides are approximately,
+      not exactly, symmetric (paper Sec. 3). With the three jitters 0, ``rocks_per_tile`` (1, 3),
+      uniform heights and ``seed`` 9 it is exactly ``complex`` (today's course is one draw).
     - ``rocks``: ``n`` (40) embedded rocks (caps, or ``shape`` "smooth") of heights in
       ``height_range`` (0.03, 0.15) m, uniformly over ``area`` (x0, x1, y0, y1), from ``seed``.
     - ``profile``: ``points`` [(x, h), ...] (default: a 10 cm, 1 m long hump 1 m ahead).
@@ -79,7 +93,7 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
     if key not in TERRAIN_NAMES:
         raise ValueError(f"terrain: unknown {name!r}; choose one of {list(TERRAIN_NAMES)}")
     p = dict(params)
-    common = {k: p.pop(k) for k in ("friction", "name") if k in p}
+    common: dict[str, Any] = {k: p.pop(k) for k in ("friction", "name") if k in p}
     common.setdefault("name", key)
     bounds = p.pop("bounds", None)
     front_x = float(g.user_wheel_positions[:, 0].max())
@@ -135,20 +149,50 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
         )
         return done({"points": tuple(tuple(q) for q in pts)}, Profile, 4.0)
     if key == "complex":
-        return _complex(g, p, common, bounds)
+        return _complex(g, p, common, bounds, {"spacing_jitter": 0.0, "rock_jitter": 0.0,
+                                               "height_jitter": 0.0, "seed": 9})  # fmt: skip
+    if key == "complex-course":
+        return _complex(g, p, common, bounds, {**COURSE_DEFAULTS, "seed": 0})
     return _rocks(g, p, common, bounds)
 
 
-def _complex(g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any) -> Terrain:
+def _complex(
+    g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any, defaults: dict[str, float]
+) -> Terrain:
+    """The Fig. 9 course generator behind ``complex`` and ``complex-course`` (``make``). The tile and
+    rock draws come from ``seed``'s first stream in the order of the original fixed course; the jitters
+    from a second stream, so a zero jitter leaves the first draw untouched."""
     n_tiles = int(p.pop("n_tiles", 18))
     if n_tiles < 2 or n_tiles % 2:
         raise ValueError(f"n_tiles: must be an even number >= 2 (left and right), got {n_tiles}")
     spacing = finite_value("spacing", p.pop("spacing", 1.0), positive=True)
     size = finite_value("tile_size", p.pop("tile_size", 0.6), positive=True)
     hmin, hmax = (finite_value("rock_heights", v, positive=True) for v in p.pop("rock_heights", (0.04, 0.16)))
+    if hmin > hmax:
+        raise ValueError("rock_heights: min must not exceed max")
     ahead = finite_value("ahead", p.pop("ahead", 0.75))
     tile_friction = finite_value("tile_friction", p.pop("tile_friction", 1.0), nonneg=True)
-    rng = np.random.default_rng(int(p.pop("seed", 9)))
+    rpt = p.pop("rocks_per_tile", (1, 3))
+    if (
+        not isinstance(rpt, (list, tuple))
+        or len(rpt) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in rpt)
+        or not 0 <= rpt[0] <= rpt[1]
+    ):
+        raise ValueError(f"rocks_per_tile: expected two integers 0 <= min <= max, got {rpt!r}")
+    dist = str(p.pop("height_distribution", "uniform"))
+    if dist not in ("uniform", "loguniform"):
+        raise ValueError(f"height_distribution: expected uniform or loguniform, got {dist!r}")
+    jit = {k: finite_value(k, p.pop(k, v), nonneg=True) for k, v in defaults.items() if k != "seed"}
+    if jit["spacing_jitter"] >= spacing / 2:
+        raise ValueError(f"spacing_jitter: must be below half the spacing ({spacing / 2} m)")
+    if jit["height_jitter"] >= 1.0:
+        raise ValueError("height_jitter: must be below 1 (a fraction of the height)")
+    seed = p.pop("seed", defaults["seed"])
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng(seed)
+    lay = np.random.default_rng([seed, 1])  # the layout jitters: a separate stream
     if p:
         raise ValueError(f"terrain complex: unknown parameter(s) {sorted(p)}")
     pos = g.user_wheel_positions
@@ -157,11 +201,14 @@ def _complex(g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any) -> 
     items: list[Feature] = []
     for k in range(n_tiles // 2):
         xc = x0 + k * spacing
-        # the same rocks on both sides (mirrored in y), so yawing off course hits alike
-        n_rocks = int(rng.integers(1, 4))
+        if jit["spacing_jitter"]:
+            xc += float(lay.uniform(-jit["spacing_jitter"], jit["spacing_jitter"]))
+        # the same rocks on both sides (mirrored in y, up to the jitters), so yawing off course hits alike
+        n_rocks = int(rng.integers(rpt[0], rpt[1] + 1))
         rocks = []
         for _ in range(n_rocks):
-            H = float(rng.uniform(hmin, hmax))
+            u = float(rng.uniform(0.0, 1.0)) if dist == "loguniform" else float(rng.uniform(hmin, hmax))
+            H = hmin * (hmax / hmin) ** u if dist == "loguniform" else u
             a = float(min(size / 2 * 0.9, H * rng.uniform(1.2, 2.0)))
             dx = float(rng.uniform(-(size / 2 - a), size / 2 - a)) if a < size / 2 else 0.0
             dy = float(rng.uniform(-(size / 2 - a), size / 2 - a)) if a < size / 2 else 0.0
@@ -171,6 +218,12 @@ def _complex(g: Any, p: dict[str, Any], common: dict[str, Any], bounds: Any) -> 
                 Feature(kind="tile", center=(xc, side * y_track), size=(size, size), friction=tile_friction)
             )
             for dx, dy, a, H in rocks:
+                if jit["rock_jitter"] or jit["height_jitter"]:
+                    lim = max(0.0, size / 2 - a)
+                    rj, hj = jit["rock_jitter"], jit["height_jitter"]
+                    dx = float(np.clip(dx + lay.uniform(-rj, rj), -lim, lim))
+                    dy = float(np.clip(dy + lay.uniform(-rj, rj), -lim, lim))
+                    H = min(a, H * float(1.0 + lay.uniform(-hj, hj)))
                 items.append(Feature(kind="cap", center=(xc + dx, side * (y_track + dy)), radius=a, height=H))
     length = x0 + (n_tiles // 2) * spacing
     b = _rover_box(g, length + 1.0) if bounds is None else tuple(bounds)
