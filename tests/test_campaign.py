@@ -84,6 +84,17 @@ def test_expand_grid_variants_repetitions_and_ids():
     assert a[0].run_id == b[0].run_id != c[0].run_id
 
 
+def test_zip_axes_vary_together():
+    data = {"base": {"terrain": {"name": "complex-course"}, "plan": {"source": "mixed"}},
+            "grid": {"trctl": [False, True]},
+            "zip": {"terrain": {"seed": {"stop": 3}}, "plan": {"seed": [10, 11, 12]}}}  # fmt: skip
+    _, runs = expand(data)
+    assert len(runs) == 6
+    assert {(r.params["terrain.seed"], r.params["plan.seed"]) for r in runs} == {(0, 10), (1, 11), (2, 12)}
+    with pytest.raises(SpecError, match="equal lengths"):
+        expand({"zip": {"run": [0, 1], "plan": {"seed": [1]}}})
+
+
 def test_run_id_includes_the_version(monkeypatch):
     _, a = expand({"base": {"scenario": "flat-straight"}})
     monkeypatch.setattr(trctl, "__version__", "999.0")

@@ -71,7 +71,8 @@ def make(name: str, geom: Any = None, wheel: str | int | None = None, **params: 
     - ``step``: rounded step ``height`` 0.1 m over ``length`` 0.5 m, placed like the bump.
     - ``complex``: the Fig. 9 course — ``n_tiles`` (18) flush tiles (``tile_size`` 0.6 m, friction 1)
       at ``spacing`` (1 m) along the left and right wheel tracks, left/right symmetric, each with
-      embedded rocks (spherical caps, heights ``rock_heights`` 0.04-0.16 m) drawn from ``seed``.
+      embedded rocks (spherical caps, heights ``rock_heights`` 0.04-0.16 m, ``rock_friction`` 1)
+      drawn from ``seed``.
     - ``complex-course``: a procedural Fig. 9 course, one draw per ``seed`` (default 0): the ``complex``
       parameters, plus ``rocks_per_tile`` (1, 3) (inclusive range, uniform), ``height_distribution``
       "uniform" (default) or "loguniform" over ``rock_heights``, and the random layout
@@ -172,6 +173,7 @@ def _complex(
         raise ValueError("rock_heights: min must not exceed max")
     ahead = finite_value("ahead", p.pop("ahead", 0.75))
     tile_friction = finite_value("tile_friction", p.pop("tile_friction", 1.0), nonneg=True)
+    rock_friction = finite_value("rock_friction", p.pop("rock_friction", 1.0), nonneg=True)
     rpt = p.pop("rocks_per_tile", (1, 3))
     if (
         not isinstance(rpt, (list, tuple))
@@ -224,7 +226,10 @@ def _complex(
                     dx = float(np.clip(dx + lay.uniform(-rj, rj), -lim, lim))
                     dy = float(np.clip(dy + lay.uniform(-rj, rj), -lim, lim))
                     H = min(a, H * float(1.0 + lay.uniform(-hj, hj)))
-                items.append(Feature(kind="cap", center=(xc + dx, side * (y_track + dy)), radius=a, height=H))
+                items.append(
+                    Feature(kind="cap", center=(xc + dx, side * (y_track + dy)), radius=a, height=H,
+                            friction=rock_friction)
+                )  # fmt: skip
     length = x0 + (n_tiles // 2) * spacing
     b = _rover_box(g, length + 1.0) if bounds is None else tuple(bounds)
     return Composite(base=Flat(), items=tuple(items), bounds=b, **common)

@@ -15,13 +15,17 @@ A spec has up to four parts (every key of a run is a flat, dotted parameter name
     trctl = [false, true]
     terrain.seed = { start = 0, stop = 20 }     # a range (stop excluded, optional step)
 
+    [zip]                           # optional: axes that vary together (equal lengths), one grid axis
+    plan.seed = { start = 0, stop = 20 }
+
     [[variants]]                    # optional list: each a table of overrides (one factor at a time)
     label = "baseline"
     [[variants]]
     label = "soft"
     plant.solref = [0.02, 1.0]
 
-Runs are variants x grid x repetitions, each ``base`` updated by its variant then its grid point.
+Runs are variants x grid (x zip) x repetitions, each ``base`` updated by its variant then its grid
+point.
 Parameters (``PARAMETERS``): ``scenario`` (``trctl.sim.scenarios``), ``rover`` (a preset name or a
 geometry TOML path, relative to the spec file), ``trctl`` and ``wheelie`` (booleans), ``run``,
 ``length_scale`` (0, 1], ``label`` (a free tag), ``plant.preset`` and ``plant.FIELD`` (any
@@ -173,18 +177,18 @@ def _flatten(d: Mapping[str, Any], where: str, prefix: str = "", leaf_range: boo
     return out
 
 
-def _axis(key: str, v: Any) -> list[Any]:
+def _axis(key: str, v: Any, table: str = "grid") -> list[Any]:
     if isinstance(v, dict):  # a range
         vals = [v.get("start", 0), v["stop"], v.get("step", 1)]
         if not all(isinstance(x, int) and not isinstance(x, bool) for x in vals) or vals[2] == 0:
-            raise SpecError(f"grid.{key}: a range needs integer start, stop and a non-zero step, got {v}")
+            raise SpecError(f"{table}.{key}: a range needs integer start, stop and a non-zero step, got {v}")
         out = list(range(*vals))
     elif isinstance(v, list):
         out = v
     else:
-        raise SpecError(f"grid.{key}: expected a list of values or a {{start, stop}} range, got {v!r}")
+        raise SpecError(f"{table}.{key}: expected a list of values or a {{start, stop}} range, got {v!r}")
     if not out:
-        raise SpecError(f"grid.{key}: no values")
+        raise SpecError(f"{table}.{key}: no values")
     return out
 
 
@@ -210,9 +214,9 @@ def load_spec(path: str | Path) -> tuple[dict[str, Any], list[RunSpec]]:
 def expand(data: Mapping[str, Any], base_dir: Path = Path(".")) -> tuple[dict[str, Any], list[RunSpec]]:
     """Expand a parsed spec (module docstring) into its normalised runs; ``SpecError`` names the
     faulty field."""
-    unknown = sorted(set(data) - {"campaign", "base", "grid", "variants"})
+    unknown = sorted(set(data) - {"campaign", "base", "grid", "zip", "variants"})
     if unknown:
-        raise SpecError(f"unknown table(s) {unknown}; known are campaign, base, grid, variants")
+        raise SpecError(f"unknown table(s) {unknown}; known are campaign, base, grid, zip, variants")
     camp = dict(data.get("campaign", {}))
     if not isinstance(data.get("campaign", {}), dict):
         raise SpecError("campaign: must be a table")
@@ -222,36 +226,45 @@ def expand(data: Mapping[str, Any], base_dir: Path = Path(".")) -> tuple[dict[st
     reps = camp.get("repetitions", 1)
     if isinstance(reps, bool) or not isinstance(reps, int) or not 1 <= reps <= 100000:
         raise SpecError(f"campaign.repetitions: an integer >= 1, got {reps!r}")
-    for t in ("base", "grid"):
+    for t in ("base", "grid", "zip"):
         if not isinstance(data.get(t, {}), dict):
             raise SpecError(f"{t}: must be a table")
     base = _flatten(data.get("base", {}), "base")
     grid = _flatten(data.get("grid", {}), "grid", leaf_range=True)
+    zipped = _flatten(data.get("zip", {}), "zip", leaf_range=True)
     variants_raw = data.get("variants", [{}])
     if not isinstance(variants_raw, list) or not all(isinstance(v, dict) for v in variants_raw):
         raise SpecError("variants: must be an array of tables ([[variants]])")
     variants = [_flatten(v, "variants") for v in variants_raw] or [{}]
-    for where, d in [
-        ("base", base),
-        ("grid", grid),
-        *((f"variants[{i}]", v) for i, v in enumerate(variants)),
-    ]:
+    tables = [("base", base), ("grid", grid), ("zip", zipped)]
+    tables += [(f"variants[{i}]", v) for i, v in enumerate(variants)]
+    for where, d in tables:
         for k in d:
             if not _known(k):
                 raise SpecError(f"{where}.{k}: unknown parameter; known are {sorted(DEFAULTS)}, label, "
                                 "plant.*, controller.*, terrain.*, plan.*")  # fmt: skip
-    if "run" in grid and reps != 1:
+    both = sorted(set(grid) & set(zipped))
+    if both:
+        raise SpecError(f"zip.{both[0]}: also in grid")
+    if ("run" in grid or "run" in zipped) and reps != 1:
         raise SpecError("grid.run: give run in the grid or campaign.repetitions, not both")
-    axes = {k: _axis(k, v) for k, v in grid.items()}
+    axes: dict[str, list[Any]] = {k: _axis(k, v) for k, v in grid.items()}
+    zaxes = {k: _axis(k, v, "zip") for k, v in zipped.items()}
+    if len({len(v) for v in zaxes.values()}) > 1:
+        lens = {k: len(v) for k, v in zaxes.items()}
+        raise SpecError(f"zip: the axes must have equal lengths, got {lens}")
     if reps > 1:
         axes["run"] = list(range(reps))
     names = list(axes)
+    znames = list(zaxes)
+    zpoints = list(zip(*(zaxes[k] for k in znames), strict=True)) if zaxes else [()]
     runs: list[RunSpec] = []
     seen: dict[str, int] = {}
     checker = _Checker(base_dir)
     for vi, var in enumerate(variants):
-        for point in itertools.product(*(axes[k] for k in names)):
+        for point, zpoint in itertools.product(itertools.product(*(axes[k] for k in names)), zpoints):
             params = {**DEFAULTS, **base, **var, **dict(zip(names, point, strict=True))}
+            params.update(zip(znames, zpoint, strict=True))
             where = f"variants[{vi}] " if len(variants) > 1 else ""
             norm, geom_data = checker.normalise(params, where)
             rid = run_id(norm, geom_data)
