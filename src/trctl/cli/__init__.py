@@ -16,6 +16,7 @@ __all__ = ["main", "COMMANDS"]
 #: verb -> "module:function" of a click command, imported on first use.
 COMMANDS: dict[str, str] = {
     "bag": "trctl.cli.bag:bag",
+    "campaign": "trctl.cli.campaign:campaign",
     "compare": "trctl.cli.compare:compare",
     "demo": "trctl.cli.demo:demo",
     "geometry": "trctl.cli.geometry:geometry",
