@@ -22,9 +22,11 @@ COMMANDS: dict[str, str] = {
     "info": "trctl.cli.info:info",
     "kinematic": "trctl.cli.kinematic:kinematic",
     "plan": "trctl.cli.plan:plan",
+    "plot": "trctl.cli.plot:plot",
     "replay": "trctl.cli.replay:replay",
     "scenarios": "trctl.cli.scenarios:scenarios",
     "simulate": "trctl.cli.simulate:simulate",
+    "trend": "trctl.cli.trend:trend",
 }
 
 

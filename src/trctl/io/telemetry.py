@@ -45,6 +45,7 @@ __all__ = [
     "rate_to_cm_s",
     "records_to_columns",
     "speed_ratio",
+    "speed_ratio_samples",
     "split_wheels",
     "stack_wheels",
     "wheel_field",
@@ -357,3 +358,20 @@ def mean_speed_ratio(
     n = int(use.sum())
     m = float(r[use].mean()) if n else math.nan
     return (m, n) if return_count else m
+
+
+def speed_ratio_samples(columns: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The per-sample speed ratios that ``mean_speed_ratio`` averages, unclipped, and the mask of the
+    rows they come from (same selection: TRCTL active, Ackermann reference moving, ratio finite). With
+    only ``f_trctl_speed_ratio`` logged, its finite values of active samples. Raises ``KeyError``
+    without either set of columns."""
+    if all(n in columns for n in (*wheel_fields("f_wheel_rate_cmd"), *wheel_fields("f_wheel_rate_ack"))):
+        r, use = _active_moving(columns)
+    elif "f_trctl_speed_ratio" in columns:
+        r = np.asarray(columns["f_trctl_speed_ratio"], dtype=np.float64)
+        use = np.isfinite(r)
+        if "f_trctl_active" in columns:
+            use &= np.asarray(columns["f_trctl_active"], dtype=bool)
+    else:
+        raise KeyError("speed ratio: needs f_wheel_rate_cmd_*/f_wheel_rate_ack_* or f_trctl_speed_ratio")
+    return r[use], use
