@@ -84,6 +84,7 @@ __all__ = [
     "unintended_yaw",
     "load_drive",
     "load_period",
+    "nonstraight_heading_error",
     "step_values",
     "strict_json",
     "trend",
@@ -695,7 +696,7 @@ def _table2(per: Period) -> tuple[dict[str, float], dict[str, str]]:
     r["straight_arcs_n"] = float(ok.sum())
     r["straight_heading_error_mean_of_abs_mean_deg"] = _mean(np.abs(hm))
     r["straight_heading_error_mean_of_sd_deg"] = _mean(hs)
-    he = _nonstraight_error(per)
+    he = nonstraight_heading_error(per)
     dh = per.cat("delta_heading")
     sel = np.isfinite(he) & (np.floor(np.abs(dh)) == 3)
     r["arcs_399_n"] = float(sel.sum())
@@ -734,7 +735,7 @@ def _table2(per: Period) -> tuple[dict[str, float], dict[str, str]]:
     return r, why
 
 
-def _nonstraight_error(per: Period) -> np.ndarray:
+def nonstraight_heading_error(per: Period) -> np.ndarray:
     """|yaw change - commanded delta heading| (deg) of non-straight, non-TIP arcs (NaN elsewhere)."""
     kind, st = per.cat("kind"), per.cat("straight").astype(bool)
     yc, dh = per.cat("yaw_change"), per.cat("delta_heading")
@@ -747,7 +748,7 @@ def unintended_yaw(per: Period) -> np.ndarray:
     delta heading| of a curved one (when ``step_delta_heading`` is logged); NaN elsewhere."""
     st = per.cat("straight").astype(bool)
     yc = per.cat("yaw_change")
-    return np.where(st, np.abs(yc), _nonstraight_error(per))
+    return np.where(st, np.abs(yc), nonstraight_heading_error(per))
 
 
 def _wheelies(per: Period) -> tuple[int, np.ndarray]:

@@ -17,6 +17,9 @@ def _write_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; the result is an ordinary file
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
         os.replace(tmp, path)
@@ -101,7 +104,7 @@ def trend(paths: tuple[str, ...], labels: str, split_by: str | None, json_path: 
     if json_path:
         _write_atomic(Path(json_path), json.dumps(j, indent=1, allow_nan=False) + "\n")
         click.echo(f"wrote {json_path}")
-    figs: dict[str, Path] = {}
+    figs: dict[str, bytes] = {}
     if fig_dir or report_path:
         from ..analysis.trend_figures import write_figures
 
