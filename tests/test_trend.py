@@ -261,3 +261,40 @@ def test_load_drive_reads_plain_csv(tmp_path: Path) -> None:
     assert d.steps == 2 and list(d.kind) == [0, 2]
     assert d.cur_mean[:, 0] == pytest.approx([0.6, 0.3])
     assert d.cur_sd[:, 0] == pytest.approx([statistics.stdev([0.5, 0.7]), statistics.stdev([0.2, 0.4])])
+
+
+def test_info_agrees_with_trend_for_one_file(tmp_path: Path) -> None:
+    rng = np.random.default_rng(21)
+    c = make_drive(rng, [(25, "fwd", True), (12, "tip", False), (30, "bwd", True)], 0.35)
+    # speed-ratio columns: commanded = 0.8 x Ackermann on every wheel (ratio 0.8 where TRCTL is active)
+    for w in WHEELS:
+        c[f"f_wheel_rate_ack_{w}"] = np.full(c["time"].size, 5.0)
+        c[f"f_wheel_rate_cmd_{w}"] = np.full(c["time"].size, 4.0) * np.linspace(0.5, 1.0, c["time"].size)
+    f = tmp_path / "one.parquet"
+    write_table(f, c)
+    r = CliRunner().invoke(main, ["info", str(f), "--json"])
+    assert r.exit_code == 0, r.output
+    info = json.loads(r.output)["step_stats"]
+    tr = trend([str(f)], [str(f)]).json
+    for w in TABLE3_WHEELS:
+        assert (
+            info["step_currents"]["wheels"][w]["mean_of_mean_A"]
+            == tr["table3"][w]["mean_of_mean_current_A"]["before"]
+        )
+        assert (
+            info["step_currents"]["wheels"][w]["mean_of_sd_A"]
+            == tr["table3"][w]["mean_of_sd_current_A"]["before"]
+        )
+    assert (
+        info["step_currents"]["all"]["mean_of_max_A"]
+        == tr["table3"]["all"]["mean_of_max_current_A"]["before"]
+    )
+    assert info["speed_ratio"] == tr["speed_ratio"]["before"]
+    # the ratio samples: TRCTL-active rows of steps, each commanded / Ackermann
+    act = c["f_trctl_active"] & (c["step_id"] >= 0)
+    ref = c["f_wheel_rate_cmd_lf"][act] / 5.0
+    assert info["speed_ratio"]["n"] == int(act.sum())
+    assert info["speed_ratio"]["mean"] == pytest.approx(statistics.fmean(ref), abs=1e-12)
+    assert info["speed_ratio"]["deciles"][5] == pytest.approx(statistics.median(ref), abs=1e-12)
+    r = CliRunner().invoke(main, ["info", str(f)])
+    assert "deciles" in r.output and "step currents" in r.output

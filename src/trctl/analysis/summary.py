@@ -13,6 +13,11 @@ Figures and the paper's flight values they compare with (Curiosity, sols 1678-21
 - wheelie detections per wheel: rising edges of ``f_wheelie_*``; a detection lasts from its rising
   sample to the first sample without it (to one sample period past the last sample if it is still on);
   mean distance between detections = distance driven / detections (paper 2.7 s and 4.6 m);
+- speed-ratio distribution and per-step currents (``step_stats``): the samples and drive steps exactly
+  as ``trctl trend`` takes them (``trend.period_summary`` of this one drive): the speed ratio over the
+  drive-step samples with TRCTL active and the Ackermann reference moving (mean, N, deciles), and per
+  wheel the mean over steps of the step's mean current and of its SD (ddof = 1), with the all-wheel
+  mean and max of the step means (paper Table 3); None without a ``step_id`` column;
 - telemetry size per metre: ``logs.compressed_size`` of the whole table in Mbit (1e6 bits) over the
   distance driven (paper 1.2 Mbit/m — of its own data product, so only the order of magnitude compares).
 
@@ -145,6 +150,21 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
         wheelies["all"] = _wheelie_stats(total, np.concatenate(all_durations), distance)
     out["wheelies"] = wheelies or None
 
+    out["step_stats"] = None
+    out["step_stats_note"] = ""
+    if "step_id" in columns:
+        from .trend import Period, period_summary, step_values
+
+        try:
+            d = step_values(columns)
+        except ValueError as e:
+            out["step_stats_note"] = str(e)
+        else:
+            per = Period(label="run", drives=[d], masks=[np.ones(d.steps, dtype=bool)], files=1)
+            out["step_stats"] = period_summary(per)
+    else:
+        out["step_stats_note"] = "no step_id column"
+
     size = compressed_size(columns)
     out["compressed_bytes"] = size
     out["mbit_per_m"] = size * 8e-6 / distance if distance and distance > 0 else None
@@ -214,6 +234,23 @@ def format_summary(s: Mapping[str, Any]) -> str:
                 f"[paper flight: {pf['wheelie_mean_duration_s']} s, every {pf['wheelie_mean_distance_m']} m]",
             )
         )
+    st = s.get("step_stats")
+    if st is None:
+        rows.append(("per step", f"n/a ({s.get('step_stats_note', '')})"))
+    else:
+        sr = st["speed_ratio"]
+        dec = sr["deciles"]
+        rows.append(("speed ratio", f"{_fmt(sr['mean'], spec='.4f')} over {sr['n']} drive-step samples"))
+        if dec is not None:
+            rows.append(("  deciles", " ".join(f"{x:.3f}" for x in dec)))
+        sc = st["step_currents"]
+        rows.append(("step currents", f"{sc['steps']} drive steps; mean of step mean / mean of step SD (A):"))
+        per_w = [f"{w} {_fmt(v['mean_of_mean_A'], spec='.3f')}/{_fmt(v['mean_of_sd_A'], spec='.3f')}"
+                 for w, v in sc["wheels"].items()]  # fmt: skip
+        rows.append(("", "  ".join(per_w)))
+        a = sc["all"]
+        mm, mx = _fmt(a["mean_of_mean_A"], "A", ".3f"), _fmt(a["mean_of_max_A"], "A", ".3f")
+        rows.append(("", f"all wheels: mean of step mean {mm}, of step max {mx} ({a['steps']} steps)"))
     rows.append(
         (
             "telemetry size",

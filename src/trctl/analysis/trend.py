@@ -79,6 +79,7 @@ __all__ = [
     "expand_inputs",
     "format_trend",
     "period_ratio",
+    "period_summary",
     "split_by_trctl",
     "table3_rows",
     "unintended_yaw",
@@ -882,15 +883,7 @@ def trend(
     }
     out["table3"] = t3
     out["table3_test"] = TEST_NOTE
-    sr: dict[str, Any] = {}
-    for p in periods:
-        r = period_ratio(p)
-        sr[p.label] = {
-            "mean": float(r.mean()) if r.size else None,
-            "n": int(r.size),
-            "deciles": np.quantile(r, np.linspace(0.0, 1.0, 11)).tolist() if r.size else None,
-        }
-    out["speed_ratio"] = sr
+    out["speed_ratio"] = {p.label: period_summary(p)["speed_ratio"] for p in periods}
     out["skipped"] = skipped
     out["errors"] = [e for p in periods for e in p.errors] if split_by is None else pa.errors
     out["paper"] = {"table3": PAPER_TABLE3, "table2": PAPER_TABLE2}
@@ -997,3 +990,36 @@ def format_trend(res: Mapping[str, Any]) -> str:
     for e in res["errors"]:
         lines.append(f"error: {e['error'] if e['file'] in e['error'] else e['file'] + ': ' + e['error']}")
     return "\n".join(lines)
+
+
+def period_summary(per: Period) -> dict[str, Any]:
+    """Speed-ratio distribution and per-step current statistics of one period, as ``trend`` computes
+    them (``trctl info`` shows them for one file): ``speed_ratio`` {mean, n, deciles} and
+    ``step_currents`` {steps, wheels: {W: {mean_of_mean_A, mean_of_sd_A, steps}}, all: {mean_of_mean_A,
+    mean_of_max_A, steps}}."""
+    r = period_ratio(per)
+    cm, sd = per.cat("cur_mean"), per.cat("cur_sd")
+    wheels = {}
+    for j, w in enumerate(TABLE3_WHEELS):
+        col = cm[:, j] if cm.size else np.zeros(0)
+        wheels[w] = {"mean_of_mean_A": _mean(col), "mean_of_sd_A": _mean(sd[:, j] if sd.size else col),
+                     "steps": int(np.isfinite(col).sum())}  # fmt: skip
+    ok = np.isfinite(cm).all(axis=1) if cm.size else np.zeros(0, bool)
+    full = cm[ok] if cm.size else np.zeros((0, 6))
+    out = {
+        "speed_ratio": {
+            "mean": float(r.mean()) if r.size else math.nan,
+            "n": int(r.size),
+            "deciles": np.quantile(r, np.linspace(0.0, 1.0, 11)).tolist() if r.size else None,
+        },
+        "step_currents": {
+            "steps": int(cm.shape[0]),
+            "wheels": wheels,
+            "all": {
+                "mean_of_mean_A": _mean(full.mean(axis=1)) if full.size else math.nan,
+                "mean_of_max_A": _mean(full.max(axis=1)) if full.size else math.nan,
+                "steps": int(ok.sum()),
+            },  # fmt: skip
+        },
+    }
+    return strict_json(out)
