@@ -101,20 +101,43 @@ def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> 
 
 
 def baseline_module(rev: str):
-    """``trctl/controller.py`` as of git revision ``rev``, imported as a module of the ``trctl`` package
-    (its relative imports resolve against today's core)."""
+    """The controller of git revision ``rev``, imported beside today's and run on today's core: the
+    ``src/trctl/control/`` package of ``rev`` as ``trctl._baseline_control`` (its relative imports of
+    the core resolve against today's), or, for revisions before the layout move,
+    ``src/trctl/controller.py`` as ``trctl._baseline_controller``."""
     root = Path(__file__).resolve().parents[1]
-    git = ["git", "show", f"{rev}:src/trctl/controller.py"]
-    src = subprocess.run(git, cwd=root, capture_output=True, text=True, check=True).stdout
-    fd, path = tempfile.mkstemp(suffix="_controller.py")
-    with os.fdopen(fd, "w") as f:
-        f.write(src)
+
+    def show(path: str) -> str | None:
+        r = subprocess.run(["git", "show", f"{rev}:{path}"], cwd=root, capture_output=True, text=True)
+        return r.stdout if r.returncode == 0 else None
+
+    tmp = Path(tempfile.mkdtemp(prefix="trctl_baseline_"))
+    ls = subprocess.run(["git", "ls-tree", "--name-only", rev, "src/trctl/control/"], cwd=root,
+                        capture_output=True, text=True)  # fmt: skip
+    files = [f for f in ls.stdout.split() if f.endswith(".py")]
+    if files:
+        pkg = tmp / "_baseline_control"
+        pkg.mkdir()
+        for f in files:
+            (pkg / Path(f).name).write_text(show(f) or "")
+        name = "trctl._baseline_control"
+        spec = importlib.util.spec_from_file_location(
+            name, pkg / "__init__.py", submodule_search_locations=[str(pkg)]
+        )
+        mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)  # type: ignore[union-attr]
+        return importlib.import_module(f"{name}.controller")
+    src = show("src/trctl/controller.py")
+    if src is None:
+        raise SystemExit(f"--baseline {rev}: no controller found at that revision")
+    path = tmp / "_baseline_controller.py"
+    path.write_text(src)
     name = "trctl._baseline_controller"
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
     sys.modules[name] = mod
     spec.loader.exec_module(mod)  # type: ignore[union-attr]
-    os.unlink(path)
     return mod
 
 

@@ -523,3 +523,279 @@ def test_bad_parameter_files_name_the_file_and_key(tmp_path, text, match):
     with pytest.raises(ValueError, match=match) as e:
         ControllerParams.load(f)
     assert str(f) in str(e.value)
+
+
+# ---------------------------------------------------------------------------------------------- step cap
+def test_step_theta_dot_max_is_honoured_end_to_end():
+    """``DriveStep.theta_dot_max`` -> ``DriveCommand`` -> core: the commands, the planar rates of a
+    planar step, the timeout and the record all use the step's cap; a cap above the rover's is refused."""
+    half = CUR.theta_dot_max / 2
+    step = DriveStep.arc(1.0, 0.1, theta_dot_max=half)
+    assert step.command().theta_dot_max == half
+    kw = climbing_kw(CUR, step)
+    outs = drive(Controller(CUR, ControllerParams(wheelie=WheelieParams(enabled=False))), step, 20, **kw)
+    td = np.array([o.theta_dot for o in outs])
+    assert np.abs(td).max() == pytest.approx(half, rel=1e-12)
+    s = RoverState(omega=kw["omega"], beta=kw["beta"], beta_dot=kw["beta_dot"], rho=kw["rho"],
+                   rho_dot=kw["rho_dot"], psi=kw["steer"])  # fmt: skip
+    ca = contact_angles(CUR, s, step.command(), fallback=0.0)
+    np.testing.assert_allclose(td[-1], wheel_rates(CUR, s, ca.eta, step.command()).theta_dot[0], rtol=1e-12)
+    assert outs[-1].telemetry["theta_dot_cap"] == half
+    turn = DriveStep.turn_in_place(0.3, theta_dot_max=half)
+    o = drive(Controller(CUR), turn, 1)[0]
+    np.testing.assert_array_equal(o.theta_dot, planar_rates(CUR, turn.command()).theta_dot)
+    assert np.abs(o.theta_dot).max() == pytest.approx(half)
+    full = step_timeout(CUR, DriveStep.arc(1.0), ControllerParams())
+    slow = step_timeout(CUR, DriveStep.arc(1.0, theta_dot_max=half), ControllerParams())
+    assert slow - 2.0 == pytest.approx(2 * (full - 2.0))
+    too_fast = DriveStep.arc(1.0, theta_dot_max=2 * CUR.theta_dot_max)
+    with pytest.raises(ValueError, match="exceeds the rover's cap"):
+        Controller(CUR).start_step(too_fast)
+    o = drive(Controller(CUR), too_fast, 1)[0]
+    assert o.input_fault and "command rejected" in o.fault and not o.theta_dot.any()
+    with pytest.raises(ValueError, match="theta_dot_max"):
+        DriveStep.arc(1.0, theta_dot_max=-1.0)
+
+
+# ---------------------------------------------------------------------------------------------- step clock
+def test_stalled_clock_neither_holds_a_step_forever_nor_defeats_the_timeout():
+    """Reproducer: time stuck at 5.0 on a 1 m step. The step clock counts cycles x 1/8 s, so on flat
+    ground the step ends at its length (odometry from the command held each cycle) and in a climbing
+    state, where TRCTL drives slower, the timeout fires at its time in cycles."""
+    step = DriveStep.arc(1.0)
+    c = Controller(CUR)
+    outs = [c.step(ControllerSample(time=5.0, step=step)) for _ in range(1000)]
+    n = sum(o.driving for o in outs)
+    assert n == math.ceil(1.0 / (CUR.R_w * CUR.theta_dot_max) / 0.125)
+    assert outs[-1].step_done and not outs[-1].theta_dot.any()
+    assert all(o.input_fault for o in outs[1:])  # the stall is flagged on every repeated sample
+    tight = ControllerParams(timeout=TimeoutParams(expected_speed_ratio=1.0, margin=1.0, pad=0.0))
+    c = Controller(CUR, tight)
+    kw = climbing_kw(CUR, step)
+    outs = [c.step(ControllerSample(time=5.0, step=step, **kw)) for _ in range(1000)]
+    k = next(i for i, o in enumerate(outs) if o.fault_timeout)
+    assert k * 0.125 == pytest.approx(25.0, abs=0.2)
+    assert outs[k].telemetry["step_elapsed"] > c.timeout
+    assert all(o.fault_timeout and not o.theta_dot.any() for o in outs[k:])
+
+
+def test_sample_gaps_and_jumps_count_in_full_toward_the_timeout():
+    """Reproducer: a 30 s gap between samples added 1 s to the step's elapsed time. Now the step clock
+    is max(sample time since the start, cycles x 1/8 s): the gap counts 30 s (and fires a timeout it
+    exceeds) while odometry takes at most max_dt of it."""
+    step = DriveStep.arc(1.0)  # timeout 38.1 s
+    c = Controller(CUR)
+    drive(c, step, 8)  # 0 .. 0.875 s
+    odo = c.odometry
+    o = c.step(ControllerSample(time=30.875, step=step))
+    assert o.input_fault and "time gap" in o.fault
+    assert o.telemetry["step_elapsed"] == pytest.approx(30.875) and not o.fault_timeout
+    assert c.odometry - odo == pytest.approx(CUR.R_w * CUR.theta_dot_max * c.params.max_dt)
+    o = c.step(ControllerSample(time=40.0, step=step))
+    assert o.fault_timeout and not o.theta_dot.any() and o.telemetry["step_elapsed"] == pytest.approx(40.0)
+    # a clock that jumps back keeps counting cycles: the step still ends at its length
+    c = Controller(CUR)
+    times = [k * 0.125 for k in range(20)] + [k * 0.125 - 100.0 for k in range(20, 400)]
+    outs = [c.step(ControllerSample(time=t, step=step)) for t in times]
+    assert sum(o.driving for o in outs) == math.ceil(1.0 / (CUR.R_w * CUR.theta_dot_max) / 0.125)
+
+
+# ---------------------------------------------------------------------------------------------- rate filter
+def test_one_absurd_measured_rate_does_not_latch_the_rate_filter():
+    """Reproducer: a single beta_dot = 1e308 then clean input gave 1,748 faulty planar samples. Now an
+    input beyond the rate limit faults its own sample and never enters the filter state: the next
+    clean sample drives TRCTL (bound: 0 samples after a measured spike, 1 after an angle spike, the
+    jump back)."""
+    step = DriveStep.arc(5.0)
+    for spike in ({"beta_dot": 1e308}, {"beta_dot": -3.0}, {"rho_dot": (1e300, math.nan)}):
+        c = Controller(CUR)
+        kw = dict(step=step, current=(0.3,) * 6)
+        outs = [
+            c.step(ControllerSample(time=k * 0.125, beta=0.01 * math.sin(k / 5), **kw)) for k in range(20)
+        ]
+        bad = c.step(ControllerSample(time=20 * 0.125, beta=0.01 * math.sin(4.0), **spike, **kw))
+        assert bad.input_fault and bad.algorithm == Algorithm.PLANAR
+        after = [c.step(ControllerSample(time=k * 0.125, beta=0.01 * math.sin(k / 5), **kw))
+                 for k in range(21, 60)]  # fmt: skip
+        assert not any(o.input_fault for o in outs + after)
+        assert all(o.algorithm == Algorithm.ADAPTIVE for o in after)
+        assert max(abs(v) for v in c._rate_est) <= CUR.rate_limit
+    # an angle spike (a jump implying a rate beyond the limit): its sample and the jump back only
+    c = Controller(CUR)
+    betas = [0.0] * 10 + [0.4] + [0.0] * 20
+    outs = [c.step(ControllerSample(time=k * 0.125, beta=b, step=step)) for k, b in enumerate(betas)]
+    assert [k for k, o in enumerate(outs) if o.input_fault] == [10, 11]
+    assert max(abs(v) for v in c._rate_est) <= CUR.rate_limit
+
+
+# ---------------------------------------------------------------------------------------------- wheelie
+def _lm_wheelie_kw(g: RoverGeometry, step: DriveStep) -> dict:
+    """LM lifted and rising (a wheelie by the paper's rule): bogie 8 deg rising at 4 deg/s, LM at 0.03 A."""
+    p = planar_rates(g, step.command())
+    cur = [0.3] * 6
+    cur[2] = 0.03
+    return dict(rho=(math.radians(8), 0.0), rho_dot=(math.radians(4), 0.0), current=tuple(cur),
+                steer=tuple(p.psi))  # fmt: skip
+
+
+@pytest.mark.parametrize("step", [DriveStep.turn_in_place(0.5), DriveStep.arc(0.08, 0.05)])
+def test_no_wheelie_correction_on_steps_trctl_does_not_drive_and_telemetry_says_so(step):
+    """Reproducer: a turn in place and an 8 cm arc (planar by the paper's rules) had LR slowed by a
+    wheelie correction while telemetry said PLANAR. Wheelie suppression is part of TRCTL: a PLANAR
+    sample commands exactly the planar rates, f_wheelie_* stay false, and the lifted wheel is
+    reported (wheel_lifted_lm)."""
+    c = Controller(CUR)
+    outs = drive(c, step, 4, **_lm_wheelie_kw(CUR, step))
+    p = planar_rates(CUR, step.command())
+    for o in outs:
+        assert o.algorithm == Algorithm.PLANAR
+        np.testing.assert_array_equal(o.theta_dot, p.theta_dot)
+        assert not any(o.telemetry[f"f_wheelie_{w}"] for w in ("lm", "lr", "rm", "rr"))
+        assert o.telemetry["wheel_lifted_lm"] and not o.telemetry["wheel_lifted_lr"]
+    # the same state on an adaptive step is corrected and flagged
+    arc = DriveStep.arc(2.0, 0.05)
+    o = drive(Controller(CUR), arc, 4, **_lm_wheelie_kw(CUR, arc))[-1]
+    assert (
+        o.algorithm == Algorithm.ADAPTIVE and o.telemetry["f_wheelie_lm"] and o.telemetry["wheel_lifted_lm"]
+    )
+
+
+@pytest.mark.parametrize("preset", ["curiosity", "osr"])
+def test_rear_wheel_lifted_on_a_steady_bogie_is_reported_though_not_corrected(preset):
+    """Reproducer: LR at 0.05 A with the bogie at -18 deg for the whole drive was never flagged (the
+    bogie rate stays under the 1 deg/s onset). It is reported as suspected lifted on every driven
+    sample; the wheelie rule (rightly) does not correct it, and trctl info counts it."""
+    from trctl.analysis.summary import format_summary, summarize
+
+    g = RoverGeometry.preset(preset)
+    step = DriveStep.arc(2.0)
+    cur = [0.3] * 6
+    rho = (math.radians(-18), 0.0)
+    lr = 4
+    if g.reversed:  # the bogie leads, rho of opposite sign: the left bogie's outer wheel is LF (§9)
+        rho, lr = (math.radians(18), 0.0), 0
+    cur[lr] = 0.05
+    ref = drive(Controller(g, ControllerParams(wheelie=WheelieParams(enabled=False))), step, 40,
+                rho=rho, current=tuple(cur))  # fmt: skip
+    outs = drive(Controller(g), step, 40, rho=rho, current=tuple(cur))
+    assert all(o.telemetry["wheel_lifted_lr"] for o in outs) and all(
+        o.telemetry["wheel_lifted_lr"] for o in ref
+    )
+    others = ("wheel_lifted_lm", "wheel_lifted_rm", "wheel_lifted_rr", "f_wheelie_lr")
+    assert not any(o.telemetry[k] for o in outs for k in others)
+    np.testing.assert_array_equal([o.theta_dot for o in outs], [o.theta_dot for o in ref])
+    idle = drive(Controller(g), None, 3, rho=rho, current=tuple(cur))
+    assert not any(o.telemetry["wheel_lifted_lr"] for o in idle)  # not driving: current is no evidence
+    s = summarize(records_to_columns([o.telemetry for o in outs + idle]))
+    assert s["lifted_wheels"]["LR"] == {"samples": 40, "seconds": 5.0}
+    assert "lifted (suspected)" in format_summary(s)
+
+
+# ---------------------------------------------------------------------------------------------- speed ratio
+def test_speed_ratio_never_counts_a_wheel_commanded_backwards_as_progress():
+    """Reproducer: ratios on magnitudes counted RF -0.038 against planar +0.16 as +0.24."""
+    planar = [0.16] * 6
+    cmd = [-0.04, -0.038, -0.05, -0.06, 0.16, 0.16]  # RF slowest, dropped; three of five backwards
+    assert scalar_speed_ratio(cmd, planar) == pytest.approx(-0.25)
+    assert speed_ratio(np.array([cmd]), np.array([planar]))[0] == pytest.approx(-0.25)
+    assert scalar_speed_ratio([abs(v) for v in cmd], planar) == pytest.approx(0.375)  # the old answer
+    one = [0.15, -0.038, 0.16, 0.16, 0.16, 0.16]
+    assert scalar_speed_ratio(one, planar) == pytest.approx(1.0)  # RF dropped as slowest
+    # in reverse, a wheel commanded forward is the one going backwards
+    assert scalar_speed_ratio([-v for v in cmd], [-v for v in planar]) == pytest.approx(-0.25)
+
+
+# ---------------------------------------------------------------------------------------------- rate change
+def test_optional_rate_change_bound_smooths_adaptive_planar_switches_but_never_a_stop():
+    """Reproducer: an ADAPTIVE -> PLANAR -> ADAPTIVE switch (one bad sample) moved a wheel by ~70 % of
+    the cap in consecutive cycles. Off by default (the commands equal the core's); with
+    ``max_wheel_accel`` every driven change is at most max_wheel_accel x control_period, the six wheels
+    and the body motion blended by one factor, flagged; a stop is never slowed."""
+    step = DriveStep.arc(1.0, 0.3)
+    kw = dict(climbing_kw(CUR, step), rho=(0.3, -0.3), beta=0.2)
+    bad = dict(kw, beta=math.nan)
+    seq = [kw] * 6 + [bad] + [kw] * 6
+
+    def run(params):
+        c = Controller(CUR, params)
+        return [c.step(ControllerSample(time=k * 0.125, step=step, **s)) for k, s in enumerate(seq)]
+
+    free = run(ControllerParams())
+    jump = np.abs(np.diff([o.theta_dot for o in free], axis=0)).max()
+    assert free[6].algorithm == Algorithm.PLANAR and jump > 0.02
+    assert not any(o.telemetry["rate_change_limited"] for o in free)
+    acc = 0.08  # rad/s^2: 0.01 rad/s a cycle
+    lim = run(ControllerParams(max_wheel_accel=acc))
+    td = np.array([np.zeros(6)] + [o.theta_dot for o in lim])
+    assert np.abs(np.diff(td, axis=0)).max() <= acc * 0.125 * (1 + 1e-12)
+    assert any(o.telemetry["rate_change_limited"] for o in lim)
+    assert np.abs(td).max() <= CUR.theta_dot_max
+    # blended by one factor: each change is proportional to the unbounded one from the same start
+    k = next(i for i, o in enumerate(lim) if o.telemetry["rate_change_limited"] and i > 0)
+    c = Controller(CUR, ControllerParams(max_wheel_accel=acc))
+    for i, s in enumerate(seq[:k]):
+        c.step(ControllerSample(time=i * 0.125, step=step, **s))
+    prev = c._td_prev
+    free_k = Controller(CUR, ControllerParams())
+    target = [
+        free_k.step(ControllerSample(time=i * 0.125, step=step, **s)) for i, s in enumerate(seq[: k + 1])
+    ]
+    d, d_free = lim[k].theta_dot - prev, target[-1].theta_dot - prev
+    np.testing.assert_allclose(np.cross(d[:3], d_free[:3]), 0.0, atol=1e-12)
+    # a withdrawn step stops at once
+    c = Controller(CUR, ControllerParams(max_wheel_accel=acc))
+    outs = [c.step(ControllerSample(time=i * 0.125, step=step, **kw)) for i in range(40)]
+    assert np.abs(outs[-1].theta_dot).max() > 0.05
+    stop = c.step(ControllerSample(time=5.0, step=None, **kw))
+    assert not stop.theta_dot.any()
+
+
+# ---------------------------------------------------------------------------------------------- telemetry
+def test_record_carries_the_step_length_heading_elapsed_time_and_cap():
+    step = DriveStep.arc(-1.5, 0.2, step_id=7)
+    c = Controller(CUR)
+    outs = drive(c, None, 2) + drive(c, step, 5, t0=0.25)
+    for o in outs[:2]:
+        t = o.telemetry
+        assert math.isnan(t["step_length"]) and math.isnan(t["step_delta_heading"]) and t["step_id"] == -1
+    for i, o in enumerate(outs[2:]):
+        t = o.telemetry
+        assert (t["step_length"], t["step_delta_heading"], t["step_id"]) == (-1.5, 0.2, 7)
+        assert t["step_elapsed"] == pytest.approx(i * 0.125) and t["theta_dot_cap"] == CUR.theta_dot_max
+
+
+# ---------------------------------------------------------------------------------------------- bounds
+def _num_specs():
+    for table, cls in (
+        ("controller", ControllerParams),
+        ("wheelie", WheelieParams),
+        ("timeout", TimeoutParams),
+    ):
+        for key, (kind, lo, lo_open, hi) in cls._SPEC.items():
+            if kind == "num":
+                yield table, key, lo, lo_open, hi
+
+
+@pytest.mark.parametrize("table, key, lo, lo_open, hi", list(_num_specs()))
+def test_every_parameter_has_finite_plausibility_bounds_named_in_the_error(
+    tmp_path, table, key, lo, lo_open, hi
+):
+    """Reproducer (#7): theta_dot-like values of 1e300 were accepted. Every numeric parameter has a
+    finite range; beyond it, and for a 400-digit integer, the error names the file and key."""
+    assert math.isfinite(hi) and hi < 1e6
+    f = tmp_path / "p.toml"
+    for bad in ("1e300", "-1e300", "1" + "0" * 400, str(hi * 1.01 + 1e-9), str(lo - 1e-3 * (1 + abs(lo)))):
+        f.write_text(f"[{table}]\n{key} = {bad}\n")
+        with pytest.raises(ValueError, match=key) as e:
+            ControllerParams.load(f)
+        assert str(f) in str(e.value)
+    if lo_open:
+        f.write_text(f"[{table}]\n{key} = {lo}\n")
+        with pytest.raises(ValueError, match=key):
+            ControllerParams.load(f)
+
+
+def test_max_dt_shorter_than_the_control_period_is_refused():
+    with pytest.raises(ValueError, match="max_dt"):
+        ControllerParams(max_dt=0.05)
+    assert ControllerParams(max_dt=0.05, control_period=0.02).max_dt == 0.05

@@ -31,7 +31,8 @@ SUFFIX_ORDER = ["lf", "lm", "lr", "rf", "rm", "rr"]
 EXTRA_SCALARS = [
     "time", "step_id", "cmd_radius", "cmd_direction", "xdot_cmd", "zdot_cmd", "omega_z_cmd", "odometry",
     "limiting_wheel", "f_fault_timeout", "f_input_fault", "roll", "pitch", "yaw", "differential",
-    "bogie_l", "bogie_r",
+    "bogie_l", "bogie_r", "step_length", "step_delta_heading", "step_elapsed", "theta_dot_cap",
+    "rate_change_limited", "wheel_lifted_lm", "wheel_lifted_lr", "wheel_lifted_rm", "wheel_lifted_rr",
 ]  # fmt: skip
 EXTRA_WHEELS = ["steer", "steer_cmd", "current", "wheel_pos_cmd"]
 
@@ -59,6 +60,13 @@ def test_every_contract_field_is_declared_once_with_its_dtype():
     dt = {f.name: f.dtype for f in tl.FIELDS}
     bools = ["f_trctl_active", "f_fault_timeout", "f_input_fault", "f_wheelie_rr"]
     bools += _expand(["f_contact_fail", "f_rate_fail"])
+    bools += [
+        "rate_change_limited",
+        "wheel_lifted_lm",
+        "wheel_lifted_lr",
+        "wheel_lifted_rm",
+        "wheel_lifted_rr",
+    ]
     ints = ["f_trctl_algorithm", "f_trctl_control_mode", "f_trctl_telem_mode", "step_id"]
     ints += ["cmd_direction", "limiting_wheel"]
     assert {dt[n] for n in bools} == {"bool"}
@@ -154,7 +162,8 @@ signs = hnp.arrays(np.float64, (6,), elements=st.sampled_from([-1.0, 1.0]))
 
 @given(nonzero, st.floats(0.0, 3.0), signs)
 def test_speed_ratio_of_equal_wheel_ratios_is_that_ratio(planar, k, sign):
-    r = tl.speed_ratio((sign * k * planar)[None], planar[None])
+    """Whatever each wheel's planar direction (``sign``), commanding it k times its planar rate gives k."""
+    r = tl.speed_ratio((sign * k * planar)[None], (sign * planar)[None])
     assert r.shape == (1,)
     assert r[0] == pytest.approx(k, rel=1e-12, abs=1e-300)
 

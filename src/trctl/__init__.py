@@ -11,8 +11,9 @@ The numerical core (pure, vectorised over samples):
 Frames and signs: ``docs/conventions.md``.
 """
 
-from .control.controller import Controller, ControllerOutput, ControllerSample, DriveStep
+from .control.controller import Controller, ControllerOutput, ControllerSample
 from .control.params import ControllerParams
+from .control.step import DriveStep
 from .core.ackermann import PlanarRates, planar_rates
 from .core.contact import ContactAngles, contact_angles, contact_angles_for_velocity
 from .core.geometry import WHEEL_NAMES, RoverGeometry, Wheel

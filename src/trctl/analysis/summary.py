@@ -13,6 +13,9 @@ Figures and the paper's flight values they compare with (Curiosity, sols 1678-21
 - wheelie detections per wheel: rising edges of ``f_wheelie_*``; a detection lasts from its rising
   sample to the first sample without it (to one sample period past the last sample if it is still on);
   mean distance between detections = distance driven / detections (paper 2.7 s and 4.6 m);
+- suspected lifted wheels per bogie wheel (``wheel_lifted_*``: low current with the bogie beyond the
+  wheelie angle threshold, reported whether or not the wheelie rule corrected it): samples and
+  seconds (samples x the median sample period); ``None`` for a table without those columns;
 - telemetry size per metre: ``logs.compressed_size`` of the whole table in Mbit (1e6 bits) over the
   distance driven (paper 1.2 Mbit/m — of its own data product, so only the order of magnitude compares).
 
@@ -145,6 +148,15 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
         wheelies["all"] = _wheelie_stats(total, np.concatenate(all_durations), distance)
     out["wheelies"] = wheelies or None
 
+    lifted: dict[str, Any] = {}
+    period = _period(t) if n > 1 else _NOMINAL_DT
+    for w in _WHEELIE_WHEELS:
+        name = f"wheel_lifted_{w.lower()}"
+        if name in columns:
+            k = _count(columns, name)
+            lifted[w] = {"samples": k, "seconds": _finite_or_none(k * period) if k is not None else None}
+    out["lifted_wheels"] = lifted or None
+
     size = compressed_size(columns)
     out["compressed_bytes"] = size
     out["mbit_per_m"] = size * 8e-6 / distance if distance and distance > 0 else None
@@ -212,6 +224,17 @@ def format_summary(s: Mapping[str, Any]) -> str:
             (
                 "",
                 f"[paper flight: {pf['wheelie_mean_duration_s']} s, every {pf['wheelie_mean_distance_m']} m]",
+            )
+        )
+    lifted = s.get("lifted_wheels")
+    if lifted:
+        rows.append(
+            (
+                "lifted (suspected)",
+                "  ".join(
+                    f"{w} {v['samples']} samples ({_fmt(v['seconds'], 's', '.1f')})"
+                    for w, v in lifted.items()
+                ),
             )
         )
     rows.append(

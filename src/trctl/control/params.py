@@ -11,6 +11,8 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     min_arc_length = 0.10         # m, arcs shorter than this are driven planar (Sec. 6)
     rate_filter_tau = 0.25        # s, low-pass time constant of the suspension rates from angles
     max_dt = 1.0                  # s, a gap longer than this resets the rate estimate (flagged)
+    control_period = 0.125        # s, the period the controller is called at (8 Hz, Sec. 4.1)
+    max_wheel_accel = 0.0         # rad/s^2, bound on a wheel command's rate of change; 0: off
 
     [wheelie]                     # Sec. 3 and 6; see trctl.wheelie
     enabled = true
@@ -27,6 +29,11 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     expected_speed_ratio = 0.9    # the flight average was 0.899 (Sec. 4.3)
     margin = 1.3                  # multiplies the expected duration
     pad = 2.0                     # s, added to every step's timeout
+
+Every value has a physical plausibility range (each class's schema below; the table in
+``docs/user-guide.md`` §3), wide enough for the JPL Open Source Rover (7.5 cm wheels, loops of 8 Hz
+or faster) and for Curiosity (25 cm wheels); a value outside it (a gain of 1e300, a negative length)
+raises ``ValueError`` naming the table and key.
 
 The flight values of the wheelie and timeout parameters are not published; these defaults are chosen
 conservatively (the detector errs towards suppressing, paper Sec. 6) and the currents are Curiosity-like
@@ -74,10 +81,17 @@ class TelemMode(IntEnum):
     ROVER = 1
 
 
-def _check_number(source: str, name: str, v: Any, *, lo: float, hi: float = math.inf, lo_open=False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+def _check_number(
+    source: str, name: str, v: Any, *, lo: float, hi: float = math.inf, lo_open: bool = False
+) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ValueError(f"{source}: {name} must be a finite number, got {v!r}")
-    v = float(v)
+    try:
+        v = float(v)  # a 400-digit TOML integer overflows here
+    except OverflowError:
+        raise ValueError(f"{source}: {name} must be a finite number, got an integer too large") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{source}: {name} must be a finite number, got {v!r}")
     if v < lo or (lo_open and v == lo) or v > hi:
         rng = f"{'(' if lo_open else '['}{lo}, {hi}]"
         raise ValueError(f"{source}: {name} must lie in {rng}, got {v!r}")
@@ -137,12 +151,12 @@ class WheelieParams:
 
     _SPEC = {
         "enabled": ("bool", 0, False, 0),
-        "angle_threshold": ("num", 0.0, True, math.pi / 2),
-        "rate_threshold": ("num", 0.0, False, math.inf),
-        "current_threshold": ("num", 0.0, True, math.inf),
-        "release_angle": ("num", 0.0, False, math.pi / 2),
-        "gain_angle": ("num", 0.0, False, math.inf),
-        "gain_rate": ("num", 0.0, False, math.inf),
+        "angle_threshold": ("num", 0.0, True, 1.0),  # rad: beyond any bogie's travel
+        "rate_threshold": ("num", 0.0, False, 20.0),  # rad/s: the fastest rover's rate_limit
+        "current_threshold": ("num", 0.0, True, 100.0),  # A
+        "release_angle": ("num", 0.0, False, 1.0),  # rad
+        "gain_angle": ("num", 0.0, False, 100.0),  # fraction of the cap per rad
+        "gain_rate": ("num", 0.0, False, 100.0),  # fraction of the cap per rad/s
         "max_correction": ("num", 0.0, False, 1.0),
     }
 
@@ -155,7 +169,7 @@ class WheelieParams:
 @dataclass(frozen=True)
 class TimeoutParams:
     """Drive-step timeout (paper Sec. 6): ``margin * length / (planar speed * expected_speed_ratio)
-    + pad`` seconds (``trctl.controller.step_timeout``)."""
+    + pad`` seconds (``trctl.control.step.step_timeout``)."""
 
     enabled: bool = True
     expected_speed_ratio: float = 0.9
@@ -164,9 +178,9 @@ class TimeoutParams:
 
     _SPEC = {
         "enabled": ("bool", 0, False, 0),
-        "expected_speed_ratio": ("num", 0.0, True, 1.0),
-        "margin": ("num", 1.0, False, math.inf),
-        "pad": ("num", 0.0, False, math.inf),
+        "expected_speed_ratio": ("num", 0.05, False, 1.0),  # below 0.05 no timeout would ever fire
+        "margin": ("num", 1.0, False, 10.0),
+        "pad": ("num", 0.0, False, 3600.0),  # s
     }
 
     def __post_init__(self) -> None:
@@ -185,6 +199,8 @@ class ControllerParams:
     min_arc_length: float = 0.10
     rate_filter_tau: float = 0.25
     max_dt: float = 1.0
+    control_period: float = 0.125
+    max_wheel_accel: float = 0.0
     wheelie: WheelieParams = field(default_factory=WheelieParams)
     timeout: TimeoutParams = field(default_factory=TimeoutParams)
 
@@ -193,16 +209,23 @@ class ControllerParams:
         "algorithm": (Algorithm, 0, False, 0),
         "control_mode": (ControlMode, 0, False, 0),
         "telem_mode": (TelemMode, 0, False, 0),
-        "icr_middle_threshold": ("num", 0.0, False, math.inf),
-        "min_arc_length": ("num", 0.0, False, math.inf),
-        "rate_filter_tau": ("num", 0.0, False, math.inf),
-        "max_dt": ("num", 0.0, True, math.inf),
+        "icr_middle_threshold": ("num", 0.0, False, 5.0),  # m
+        "min_arc_length": ("num", 0.0, False, 5.0),  # m
+        "rate_filter_tau": ("num", 0.0, False, 10.0),  # s
+        "max_dt": ("num", 0.0, True, 60.0),  # s
+        "control_period": ("num", 0.01, False, 1.0),  # s: 1 to 100 Hz
+        "max_wheel_accel": ("num", 0.0, False, 1000.0),  # rad/s^2, 0 off
     }
 
     def __post_init__(self) -> None:
         own = {f.name: getattr(self, f.name) for f in fields(self) if f.name in self._SPEC}
         for k, v in _validate(type(self), own, "controller", self._SPEC).items():
             object.__setattr__(self, k, v)
+        if self.max_dt < self.control_period:
+            raise ValueError(
+                f"controller: max_dt ({self.max_dt} s) must not be shorter than control_period "
+                f"({self.control_period} s): every cycle would be a gap"
+            )
         if not isinstance(self.wheelie, WheelieParams) or not isinstance(self.timeout, TimeoutParams):
             raise ValueError("controller: wheelie and timeout must be WheelieParams and TimeoutParams")
 

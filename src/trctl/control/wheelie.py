@@ -43,6 +43,7 @@ wheel (the user's front wheel).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,46 +60,59 @@ _REAR = (4, 5)
 class WheelieSuppressor:
     """Stateful per-cycle detector and corrector (module docstring for the physics and signs).
 
-    ``active`` is ``[lm, lr, rm, rr]`` in the internal frame.
+    ``active`` (the detections) and ``lifted`` (the wheels suspected lifted) are ``[lm, lr, rm, rr]``
+    in the internal frame. A wheel is suspected lifted while it is detected, or, whatever the bogie
+    rate, while its |current| is below ``current_threshold`` with its bogie turned beyond
+    ``angle_threshold`` in the sense that lifts it: a wheel lifted on a steady bogie is reported
+    though the detection rule (which needs the onset rate, Sec. 3) does not correct it. ``lifted`` is
+    reported even with suppression disabled.
     """
 
-    __slots__ = ("p", "active")
+    __slots__ = ("p", "active", "lifted")
 
     def __init__(self, params: WheelieParams) -> None:
         self.p = params
         self.active = [False, False, False, False]
+        self.lifted = [False, False, False, False]
 
     def reset(self) -> None:
+        """Forget the detections (a new step, or a sample whose bogie angles are not to be trusted)."""
         self.active = [False, False, False, False]
+        self.lifted = [False, False, False, False]
 
     def update(
         self,
-        rho: tuple[float, float],
-        rho_dot: tuple[float, float],
-        current: list[float],
+        rho: Sequence[float],
+        rho_dot: Sequence[float],
+        current: Sequence[float],
         theta_dot: list[float],
         cap: float,
+        correct: bool = True,
     ) -> tuple[list[float], list[bool], float]:
-        """One control cycle, internal frame: bogie angles and rates (left, right), the six drive
-        currents (A), the six commanded rates (rad/s), the cap. Returns the corrected rates, the
-        flags ``[lm, lr, rm, rr]`` and the uniform factor applied to keep the cap (1 if none).
-        Non-finite inputs never detect (comparisons with NaN are false) and clear a detection."""
+        """One control cycle, internal frame: bogie angles ``rho`` and rates ``rho_dot`` (left,
+        right), the six drive ``current`` values (A), the six commanded rates ``theta_dot`` (rad/s),
+        the wheel-rate ``cap``. ``correct`` false (a sample TRCTL does not drive adaptively) keeps
+        the detection going but changes no rate. Returns the corrected rates, the correction flags
+        ``[lm, lr, rm, rr]`` (all false when not correcting) and the uniform factor applied to keep
+        the cap (1 if none). Non-finite inputs never detect (comparisons with NaN are false) and
+        clear a detection."""
         p = self.p
-        td = list(theta_dot)
-        if not p.enabled:
-            self.active = [False, False, False, False]
-            return td, list(self.active), 1.0
         a_on, r_on, i_thr, rel = p.angle_threshold, p.rate_threshold, p.current_threshold, p.release_angle
+        on = p.enabled
+        act = self.active
+        lifted = [False, False, False, False]
+        td = theta_dot
         corrected = False
         for s in (0, 1):
             r, rd = rho[s], rho_dot[s]
             m, q = _MID[s], _REAR[s]
-            i_mid, i_rear = abs(current[m]), abs(current[q])
-            was_mid, was_rear = self.active[2 * s], self.active[2 * s + 1]
-            mid = i_mid < i_thr and ((r > a_on and rd > r_on) or (was_mid and r > rel))
-            rear = i_rear < i_thr and ((r < -a_on and rd < -r_on) or (was_rear and r < -rel))
-            self.active[2 * s], self.active[2 * s + 1] = mid, rear
-            if not (mid or rear):
+            low_mid, low_rear = abs(current[m]) < i_thr, abs(current[q]) < i_thr
+            mid = on and low_mid and ((r > a_on and rd > r_on) or (act[2 * s] and r > rel))
+            rear = on and low_rear and ((r < -a_on and rd < -r_on) or (act[2 * s + 1] and r < -rel))
+            act[2 * s], act[2 * s + 1] = mid, rear
+            lifted[2 * s] = mid or (low_mid and r > a_on)
+            lifted[2 * s + 1] = rear or (low_rear and r < -a_on)
+            if not (correct and (mid or rear)):
                 continue
             delta = -cap * (p.gain_angle * r + p.gain_rate * rd)
             lim = p.max_correction * cap
@@ -108,19 +122,22 @@ class WheelieSuppressor:
                 delta, other = max(0.0, min(lim, delta)), m
             if not math.isfinite(delta) or delta == 0.0:
                 continue
+            if not corrected:
+                td = list(td)  # the caller's list is never changed
             nominal = td[other]
             new = nominal + delta
             if nominal * new < 0.0:  # never reverse the wheel
                 new = 0.0
             td[other] = new
             corrected = True
+        self.lifted = lifted
         f = 1.0
         if corrected:
             peak = max(abs(t) for t in td)
             if peak > cap:
                 f = cap / peak
                 td = [t * f for t in td]
-        return td, list(self.active), f
+        return td, (list(act) if correct else [False, False, False, False]), f
 
 
 @dataclass(frozen=True)
@@ -146,9 +163,9 @@ def wheelie_events(time: np.ndarray, odometry: np.ndarray, flags: np.ndarray) ->
     touch, never an exception."""
     t = np.asarray(time, dtype=float).reshape(-1)
     od = np.asarray(odometry, dtype=float).reshape(-1)
-    f = np.asarray(flags, dtype=bool)
+    f: np.ndarray = np.asarray(flags, dtype=bool)
     if f.ndim == 2:
-        f = f.any(axis=1)
+        f = np.asarray(f.any(axis=1))
     if not (t.shape == od.shape == f.shape):
         raise ValueError(f"wheelie_events: time {t.shape}, odometry {od.shape}, flags {f.shape} differ")
     edges = np.diff(np.concatenate([[False], f, [False]]).astype(np.int8))

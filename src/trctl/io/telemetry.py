@@ -86,6 +86,13 @@ class FieldSpec:
             object.__setattr__(self, "default", d)
 
     @property
+    def value(self) -> float | int | bool:
+        """``default``, never ``None`` (``__post_init__`` filled it)."""
+        d = self.default
+        assert d is not None
+        return d
+
+    @property
     def np_dtype(self) -> np.dtype:
         return _DTYPES[self.dtype]
 
@@ -145,6 +152,10 @@ def _build_fields() -> tuple[FieldSpec, ...]:
     ex: list[FieldSpec] = [
         F("time", "s", "float64", "sample time", False),
         F("step_id", "", "int64", "drive step index", False),
+        F("step_length", "m", "float64", "commanded step length L, signed (§6; NaN with no step)", False),
+        F("step_delta_heading", "rad", "float64", "commanded step heading change (§6; > 0 right)", False),
+        F("step_elapsed", "s", "float64", "step clock: max(sample time, cycles x period) since start", False),
+        F("theta_dot_cap", "rad/s", "float64", "wheel-rate cap in force (the step's or the rover's)", False),
         F("cmd_radius", "m", "float64", "signed turn radius (inf straight, 0 in place; §6)", False),
         F("cmd_direction", "", "int64", "commanded direction, +1 / -1 (§6)", False, 1),
         F("xdot_cmd", "m/s", "float64", "commanded body forward speed of O", False),
@@ -154,6 +165,11 @@ def _build_fields() -> tuple[FieldSpec, ...]:
         F("limiting_wheel", "", "int64", "wheel at the cap, 0..5 (LF,RF,LM,RM,LR,RR), -1 none", False, -1),
         F("f_fault_timeout", "", "bool", "drive-step timeout fault", False),
         F("f_input_fault", "", "bool", "invalid sensor input this cycle", False),
+        F("rate_change_limited", "", "bool", "commands slowed by the max_wheel_accel bound", False),
+        F("wheel_lifted_lm", "", "bool", "LM suspected lifted (bogie angle, low current; §4)", False),
+        F("wheel_lifted_lr", "", "bool", "LR suspected lifted (reversed: the bogie's outer wheel)", False),
+        F("wheel_lifted_rm", "", "bool", "RM suspected lifted (bogie angle, low current; §4)", False),
+        F("wheel_lifted_rr", "", "bool", "RR suspected lifted (reversed: the bogie's outer wheel)", False),
         F("roll", "rad", "float64", "roll (§10; > 0 lowers the right side)", False),
         F("pitch", "rad", "float64", "pitch (§10; > 0 nose up)", False),
         F("yaw", "rad", "float64", "yaw (§10; > 0 turned right)", False),
@@ -178,7 +194,7 @@ FIELD_BY_NAME: dict[str, FieldSpec] = {f.name: f for f in FIELDS}
 def empty_record() -> dict[str, float | int | bool]:
     """A record with every field at its default (NaN floats, False flags; ``limiting_wheel`` -1,
     ``f_trctl_algorithm`` PLANAR, ``cmd_direction`` +1, other integers 0), in ``FIELDS`` order."""
-    return {f.name: f.default for f in FIELDS}
+    return {f.name: f.value for f in FIELDS}
 
 
 def empty_columns(n: int) -> dict[str, np.ndarray]:
@@ -287,25 +303,26 @@ def cm_s_to_rate(v_cm_s: np.ndarray | float, R_w: float) -> np.ndarray:
 def speed_ratio(theta_dot_cmd: np.ndarray, theta_dot_planar: np.ndarray) -> np.ndarray:
     """TRCTL speed ratio per sample (paper Sec. 4.3), ``(N,)`` from two ``(N, 6)`` arrays.
 
-    Per wheel ``|commanded| / |planar|``; the slowest wheel (smallest ``|commanded|``) is dropped —
+    Per wheel ``commanded / planar``, signed: a wheel commanded against its planar direction counts
+    negative, never as progress; the slowest wheel (smallest ``|commanded|``) is dropped —
     it may sit at the centre of the turning circle, where the ratio is meaningless — and the median
     of the other five is returned. A wheel whose planar speed is exactly 0 counts as the slowest, so
     a single such wheel never produces NaN. Rates (rad/s) or linear speeds (any one unit) give the
-    same ratio. The ratio is not clipped: it can exceed 1 on arcs; Table 1's ``f_trctl_speed_ratio``
-    is ``clip_speed_ratio`` of it.
+    same ratio. The ratio is not clipped: it can exceed 1 on arcs and fall below 0 when wheels are
+    commanded backwards; Table 1's ``f_trctl_speed_ratio`` is ``clip_speed_ratio`` of it.
 
     Degenerate rows never warn: a further zero-planar wheel beyond the dropped one counts as ratio 1
     when its command is also 0, +inf otherwise; NaN in a row's inputs gives NaN for that row.
     """
-    c = np.abs(np.asarray(theta_dot_cmd, dtype=np.float64))
-    p = np.abs(np.asarray(theta_dot_planar, dtype=np.float64))
+    c = np.asarray(theta_dot_cmd, dtype=np.float64)
+    p = np.asarray(theta_dot_planar, dtype=np.float64)
     if c.shape != p.shape or c.shape[-1:] != (6,):
         raise ValueError(f"speed_ratio: expected two (N, 6) arrays, got {c.shape} and {p.shape}")
     c2, p2 = c.reshape(-1, 6), p.reshape(-1, 6)
     zero = p2 == 0.0
     with np.errstate(all="ignore"):  # over/underflow of extreme ratios is harmless: inf or 0
         r = np.where(zero, np.where(c2 == 0.0, 1.0, np.inf), c2 / np.where(zero, 1.0, p2))
-    key = np.where(zero, -1.0, c2)  # a zero-planar wheel sorts first, so it is the one dropped
+    key = np.where(zero, -1.0, np.abs(c2))  # a zero-planar wheel sorts first, so it is the one dropped
     order = np.argsort(key, axis=1, kind="stable")
     rest = np.take_along_axis(r, order[:, 1:], axis=1)
     med = np.sort(rest, axis=1)[:, 2]  # the median of five is the third smallest
