@@ -129,7 +129,13 @@ class DriveOptions:
         if self.wheelie_current_threshold is not None:
             w = replace(w, current_threshold=self.wheelie_current_threshold)
         icr = p.icr_middle_threshold if self.params is not None else self.icr_middle_threshold
-        return replace(p, trctl_enabled=self.trctl, icr_middle_threshold=icr, wheelie=w)
+        return replace(
+            p,
+            trctl_enabled=self.trctl,
+            icr_middle_threshold=icr,
+            wheelie=w,
+            control_period=1.0 / self.control_hz,
+        )
 
 
 @dataclass(frozen=True)
