@@ -75,7 +75,7 @@ from ..core.geometry import RoverGeometry
 from ..core.rotations import world_rates
 from ..core.sample import SampleResult, SampleSolver
 from ..core.state import DriveCommand
-from ..io.telemetry import FIELDS, empty_record, wheel_fields
+from ..io.telemetry import FIELD_NAMES, RecordLayout, TelemetryRecord, empty_record, wheel_fields
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode
 from .step import DriveStep, planar_reason, step_timeout
 from .wheelie import WheelieSuppressor
@@ -137,7 +137,7 @@ class ControllerOutput:
     ``algorithm``, ``control_mode``; ``active`` (TRCTL commanding a drive step this cycle);
     ``driving`` (a step is being driven, TRCTL or not); ``step_done``; ``fault_timeout``, ``input_fault``
     and ``fault`` (a description, '' when none); ``telemetry``: the record of this cycle
-    (``TELEMETRY_FIELDS``)."""
+    (``TELEMETRY_FIELDS``; a read-only ``TelemetryRecord`` mapping, ``to_dict()`` for a dict)."""
 
     theta_dot: np.ndarray
     steer_cmd: np.ndarray
@@ -150,7 +150,7 @@ class ControllerOutput:
     fault_timeout: bool
     input_fault: bool
     fault: str
-    telemetry: dict[str, float | int | bool] = field(repr=False)
+    telemetry: TelemetryRecord = field(repr=False)
 
 
 # ---------------------------------------------------------------------------------------------- record
@@ -242,32 +242,17 @@ _SEQ_KEYS = (*chain.from_iterable(_GROUPS), *chain.from_iterable(map(wheel_field
 _SEQ_GET = attrgetter(*_GROUPS.values(), *RECORD_WHEELS.values())
 
 #: Every key of a telemetry record, in order: the names of ``trctl.io.telemetry.FIELDS`` (the one schema).
-TELEMETRY_FIELDS: tuple[str, ...] = tuple(f.name for f in FIELDS)
+TELEMETRY_FIELDS: tuple[str, ...] = FIELD_NAMES
 
-#: The fields ``record`` fills (all of the schema, checked at import).
+#: The fields ``record`` fills, in the order of its values (all of the schema: ``RecordLayout`` checks).
 _BUILT: tuple[str, ...] = (*_SCALAR_KEYS, *_SEQ_KEYS)
+_LAYOUT = RecordLayout(_BUILT)
 
 
-def _record_template() -> dict[str, float | int | bool]:
-    """A record of defaults in ``TELEMETRY_FIELDS`` order. Each cycle copies it and writes the values
-    by name: a copied dict keeps its keys' order and needs no resizing, which is cheaper than building
-    a fresh 100-key dict in schema order (this runs at 8 Hz)."""
-    unknown = sorted(set(_BUILT) - set(TELEMETRY_FIELDS))
-    if unknown or len(set(_BUILT)) != len(_BUILT):
-        raise RuntimeError(f"controller telemetry: not in trctl.io.telemetry.FIELDS or repeated: {unknown}")
-    return {f.name: f.value for f in FIELDS}
-
-
-_TEMPLATE = _record_template()
-
-
-def record(cy: CycleRecord) -> dict[str, float | int | bool]:
-    """The telemetry record of cycle ``cy``, in ``TELEMETRY_FIELDS`` order, each field written from
-    its named attribute."""
-    rec = _TEMPLATE.copy()
-    rec.update(zip(_SCALAR_KEYS, _SCALAR_GET(cy), strict=True))
-    rec.update(zip(_SEQ_KEYS, chain.from_iterable(_SEQ_GET(cy)), strict=True))
-    return rec
+def record(cy: CycleRecord) -> TelemetryRecord:
+    """The telemetry record of cycle ``cy``: each field from its named attribute (``RECORD_SCALARS``,
+    ``RECORD_WHEELS``), one tuple in ``_LAYOUT`` order (cheaper at 8 Hz than a 100-key dict)."""
+    return TelemetryRecord((*_SCALAR_GET(cy), *chain.from_iterable(_SEQ_GET(cy))), _LAYOUT)
 
 
 # ---------------------------------------------------------------------------------------------- helpers
@@ -765,5 +750,5 @@ class Controller:
             theta_dot=np.zeros(6), steer_cmd=np.array(self._steer_cmd), wheel_pos_cmd=np.full(6, _NAN),
             algorithm=Algorithm.PLANAR, control_mode=self.params.control_mode, active=False, driving=False,
             step_done=self._done, fault_timeout=self._fault_timeout, input_fault=True, fault=fault,
-            telemetry=rec,
+            telemetry=_LAYOUT.record(rec),
         )  # fmt: skip

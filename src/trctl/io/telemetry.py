@@ -15,7 +15,7 @@ Units are SI except the two cm/s fields of Table 1 (conventions §1): ``f_wheel_
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,11 +30,14 @@ __all__ = [
     "CONTROL_MODE_RATE",
     "FIELDS",
     "FIELD_BY_NAME",
+    "FIELD_NAMES",
     "FieldSpec",
+    "RecordLayout",
     "SUFFIXES",
     "TELEM_MODE_ROVER",
     "TELEM_MODE_WORLD",
     "TABLE1_SPEED_RATIO_RANGE",
+    "TelemetryRecord",
     "clip_speed_ratio",
     "cm_s_to_m_s",
     "cm_s_to_rate",
@@ -197,12 +200,74 @@ def empty_record() -> dict[str, float | int | bool]:
     return {f.name: f.value for f in FIELDS}
 
 
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in FIELDS)
+
+
+class RecordLayout:
+    """The order in which a producer lays out the values of its records: ``names``, every field of
+    ``FIELDS`` exactly once, in any order (the producer's own, cheapest to build)."""
+
+    __slots__ = ("names", "index")
+
+    def __init__(self, names: Sequence[str]) -> None:
+        names = tuple(names)
+        missing = sorted(set(FIELD_NAMES) - set(names))
+        unknown = sorted(set(names) - set(FIELD_NAMES))
+        if missing or unknown or len(set(names)) != len(names):
+            raise ValueError(f"record layout: missing {missing}, unknown {unknown} or repeated fields")
+        self.names = names
+        self.index: dict[str, int] = {n: i for i, n in enumerate(names)}
+
+    def record(self, values: Mapping[str, Any]) -> TelemetryRecord:
+        """A ``TelemetryRecord`` of a mapping of ``values`` by field name (a missing one: its default)."""
+        return TelemetryRecord(tuple(values.get(n, FIELD_BY_NAME[n].value) for n in self.names), self)
+
+
+class TelemetryRecord(Mapping[str, Any]):
+    """One control cycle's record: a read-only mapping of every field of ``FIELDS`` (iterated in
+    ``FIELDS`` order) to its value, held as one tuple of ``values`` in ``layout`` order. Building it
+    costs one tuple, not a 100-key dict, at 8 Hz; ``records_to_columns`` transposes such records
+    directly. ``to_dict()`` gives a plain dict (e.g. for JSON)."""
+
+    __slots__ = ("values_", "layout")
+
+    def __init__(self, values: tuple[Any, ...], layout: RecordLayout) -> None:
+        if len(values) != len(layout.names):
+            raise ValueError(f"telemetry record: {len(values)} values for {len(layout.names)} fields")
+        self.values_ = values
+        self.layout = layout
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values_[self.layout.index[name]]
+
+    def get(self, name: str, default: Any = None) -> Any:
+        i = self.layout.index.get(name)
+        return default if i is None else self.values_[i]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.layout.index
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(FIELD_NAMES)
+
+    def __len__(self) -> int:
+        return len(FIELD_NAMES)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record as a plain dict in ``FIELDS`` order."""
+        v, ix = self.values_, self.layout.index
+        return {n: v[ix[n]] for n in FIELD_NAMES}
+
+    def __repr__(self) -> str:
+        return f"TelemetryRecord({self.to_dict()!r})"
+
+
 def empty_columns(n: int) -> dict[str, np.ndarray]:
     """``n`` rows of default values (see ``empty_record``), one array per field, declared dtypes."""
     return {f.name: np.full(n, f.default, dtype=f.np_dtype) for f in FIELDS}
 
 
-def _column(name: str, vals: list[Any], dtype: np.dtype) -> np.ndarray:
+def _column(name: str, vals: Sequence[Any], dtype: np.dtype) -> np.ndarray:
     """Convert one field's values, refusing anything that would change a value silently (a NaN flag,
     a fractional integer, a string)."""
     try:
@@ -239,6 +304,8 @@ def records_to_columns(records: Sequence[Mapping[str, Any]], *, strict: bool = T
     dtype (which must come out float64, int64 or bool). A value that does not fit its dtype (NaN in a
     flag or integer, 2.5 in an integer, a string) raises ``ValueError`` naming the field.
     """
+    if records and all(type(r) is TelemetryRecord for r in records):
+        return _columns_of_records(records)  # type: ignore[arg-type]
     known = FIELD_BY_NAME
     extra: dict[str, None] = {}
     for r in records:
@@ -257,6 +324,18 @@ def records_to_columns(records: Sequence[Mapping[str, Any]], *, strict: bool = T
             raise ValueError(f"{k}: extra field must hold float, int or bool scalars, got {a.dtype}")
         out[k] = a
     return out
+
+
+def _columns_of_records(records: Sequence[TelemetryRecord]) -> dict[str, np.ndarray]:
+    """``records_to_columns`` of ``TelemetryRecord``s: their value tuples transposed, per layout."""
+    by_layout: dict[int, list[int]] = {}
+    for i, r in enumerate(records):
+        by_layout.setdefault(id(r.layout), []).append(i)
+    if len(by_layout) == 1:
+        lay = records[0].layout
+        cols = list(zip(*(r.values_ for r in records), strict=True))
+        return {f.name: _column(f.name, cols[lay.index[f.name]], f.np_dtype) for f in FIELDS}
+    return {f.name: _column(f.name, [r[f.name] for r in records], f.np_dtype) for f in FIELDS}
 
 
 def stack_wheels(columns: Mapping[str, np.ndarray], prefix: str) -> np.ndarray:

@@ -24,8 +24,9 @@ MuJoCo rows (``Plant.read``), decoded to trctl frames in one vectorised pass at 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -215,7 +216,7 @@ class _Loop:
         self.n_samp = n_samp
         self.per_cycle = self.n_ctrl // n_samp
         self.ctrl = Controller(plant.geom, o.controller_params())
-        self.records: list[dict] = []
+        self.records: list[Mapping[str, Any]] = []
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
         self.last = plant.read()  # the latest raw row (the state the next cycle senses)
