@@ -111,8 +111,16 @@ def test_a_dropped_sample_holds_the_command_and_a_duplicated_one_is_recorded_twi
     base = _drive([])
     drop = _drive([Fault("sample_drop", start=3.0, duration=0.5)])
     dup = _drive([Fault("sample_duplicate", start=3.0, duration=0.5)])
-    n = len(base.telemetry["time"])
-    assert len(drop.telemetry["time"]) < n < len(dup.telemetry["time"])
+    t0 = base.telemetry["time"][0]
+    window = (t0 + 3.0, t0 + 3.5)
+
+    def in_window(r):
+        t = np.asarray(r.telemetry["time"])
+        return t[(t >= window[0] - 1e-9) & (t < window[1] - 1e-9)]
+
+    assert len(in_window(base)) == 4
+    assert len(in_window(drop)) == 0  # the controller never saw those samples
+    assert len(in_window(dup)) == 8 and len(set(in_window(dup))) == 4  # each seen twice
     for r in (drop, dup):
         td = np.stack([r.telemetry[f"f_theta_dot_cmd_{w}"] for w in ("lf", "rf", "lm", "rm", "lr", "rr")], 1)
         assert np.isfinite(td).all()

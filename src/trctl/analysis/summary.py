@@ -18,6 +18,9 @@ Figures and the paper's flight values they compare with (Curiosity, sols 1678-21
   drive-step samples with TRCTL active and the Ackermann reference moving (mean, N, deciles), and per
   wheel the mean over steps of the step's mean current and of its SD (ddof = 1), with the all-wheel
   mean and max of the step means (paper Table 3); None without a ``step_id`` column;
+- suspected lifted wheels per bogie wheel (``wheel_lifted_*``: low current with the bogie beyond the
+  wheelie angle threshold, reported whether or not the wheelie rule corrected it): samples and
+  seconds (samples x the median sample period); ``None`` for a table without those columns;
 - telemetry size per metre: ``logs.compressed_size`` of the whole table in Mbit (1e6 bits) over the
   distance driven (paper 1.2 Mbit/m — of its own data product, so only the order of magnitude compares).
 
@@ -164,6 +167,14 @@ def summarize(columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
             out["step_stats"] = period_summary(per)
     else:
         out["step_stats_note"] = "no step_id column"
+    lifted: dict[str, Any] = {}
+    period = _period(t) if n > 1 else _NOMINAL_DT
+    for w in _WHEELIE_WHEELS:
+        name = f"wheel_lifted_{w.lower()}"
+        if name in columns:
+            k = _count(columns, name)
+            lifted[w] = {"samples": k, "seconds": _finite_or_none(k * period) if k is not None else None}
+    out["lifted_wheels"] = lifted or None
 
     size = compressed_size(columns)
     out["compressed_bytes"] = size
@@ -251,6 +262,17 @@ def format_summary(s: Mapping[str, Any]) -> str:
         a = sc["all"]
         mm, mx = _fmt(a["mean_of_mean_A"], "A", ".3f"), _fmt(a["mean_of_max_A"], "A", ".3f")
         rows.append(("", f"all wheels: mean of step mean {mm}, of step max {mx} ({a['steps']} steps)"))
+    lifted = s.get("lifted_wheels")
+    if lifted:
+        rows.append(
+            (
+                "lifted (suspected)",
+                "  ".join(
+                    f"{w} {v['samples']} samples ({_fmt(v['seconds'], 's', '.1f')})"
+                    for w, v in lifted.items()
+                ),
+            )
+        )
     rows.append(
         (
             "telemetry size",

@@ -15,7 +15,7 @@ Units are SI except the two cm/s fields of Table 1 (conventions §1): ``f_wheel_
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,11 +30,14 @@ __all__ = [
     "CONTROL_MODE_RATE",
     "FIELDS",
     "FIELD_BY_NAME",
+    "FIELD_NAMES",
     "FieldSpec",
+    "RecordLayout",
     "SUFFIXES",
     "TELEM_MODE_ROVER",
     "TELEM_MODE_WORLD",
     "TABLE1_SPEED_RATIO_RANGE",
+    "TelemetryRecord",
     "clip_speed_ratio",
     "cm_s_to_m_s",
     "cm_s_to_rate",
@@ -85,6 +88,13 @@ class FieldSpec:
         if self.default is None:
             d = {"float64": math.nan, "int64": 0, "bool": False}[self.dtype]
             object.__setattr__(self, "default", d)
+
+    @property
+    def value(self) -> float | int | bool:
+        """``default``, never ``None`` (``__post_init__`` filled it)."""
+        d = self.default
+        assert d is not None
+        return d
 
     @property
     def np_dtype(self) -> np.dtype:
@@ -146,6 +156,10 @@ def _build_fields() -> tuple[FieldSpec, ...]:
     ex: list[FieldSpec] = [
         F("time", "s", "float64", "sample time", False),
         F("step_id", "", "int64", "drive step index", False),
+        F("step_length", "m", "float64", "commanded step length L, signed (§6; NaN with no step)", False),
+        F("step_delta_heading", "rad", "float64", "commanded step heading change (§6; > 0 right)", False),
+        F("step_elapsed", "s", "float64", "step clock: max(sample time, cycles x period) since start", False),
+        F("theta_dot_cap", "rad/s", "float64", "wheel-rate cap in force (the step's or the rover's)", False),
         F("cmd_radius", "m", "float64", "signed turn radius (inf straight, 0 in place; §6)", False),
         F("cmd_direction", "", "int64", "commanded direction, +1 / -1 (§6)", False, 1),
         F("xdot_cmd", "m/s", "float64", "commanded body forward speed of O", False),
@@ -155,6 +169,11 @@ def _build_fields() -> tuple[FieldSpec, ...]:
         F("limiting_wheel", "", "int64", "wheel at the cap, 0..5 (LF,RF,LM,RM,LR,RR), -1 none", False, -1),
         F("f_fault_timeout", "", "bool", "drive-step timeout fault", False),
         F("f_input_fault", "", "bool", "invalid sensor input this cycle", False),
+        F("rate_change_limited", "", "bool", "commands slowed by the max_wheel_accel bound", False),
+        F("wheel_lifted_lm", "", "bool", "LM suspected lifted (bogie angle, low current; §4)", False),
+        F("wheel_lifted_lr", "", "bool", "LR suspected lifted (reversed: the bogie's outer wheel)", False),
+        F("wheel_lifted_rm", "", "bool", "RM suspected lifted (bogie angle, low current; §4)", False),
+        F("wheel_lifted_rr", "", "bool", "RR suspected lifted (reversed: the bogie's outer wheel)", False),
         F("roll", "rad", "float64", "roll (§10; > 0 lowers the right side)", False),
         F("pitch", "rad", "float64", "pitch (§10; > 0 nose up)", False),
         F("yaw", "rad", "float64", "yaw (§10; > 0 turned right)", False),
@@ -179,7 +198,69 @@ FIELD_BY_NAME: dict[str, FieldSpec] = {f.name: f for f in FIELDS}
 def empty_record() -> dict[str, float | int | bool]:
     """A record with every field at its default (NaN floats, False flags; ``limiting_wheel`` -1,
     ``f_trctl_algorithm`` PLANAR, ``cmd_direction`` +1, other integers 0), in ``FIELDS`` order."""
-    return {f.name: f.default for f in FIELDS}
+    return {f.name: f.value for f in FIELDS}
+
+
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in FIELDS)
+
+
+class RecordLayout:
+    """The order in which a producer lays out the values of its records: ``names``, every field of
+    ``FIELDS`` exactly once, in any order (the producer's own, cheapest to build)."""
+
+    __slots__ = ("names", "index")
+
+    def __init__(self, names: Sequence[str]) -> None:
+        names = tuple(names)
+        missing = sorted(set(FIELD_NAMES) - set(names))
+        unknown = sorted(set(names) - set(FIELD_NAMES))
+        if missing or unknown or len(set(names)) != len(names):
+            raise ValueError(f"record layout: missing {missing}, unknown {unknown} or repeated fields")
+        self.names = names
+        self.index: dict[str, int] = {n: i for i, n in enumerate(names)}
+
+    def record(self, values: Mapping[str, Any]) -> TelemetryRecord:
+        """A ``TelemetryRecord`` of a mapping of ``values`` by field name (a missing one: its default)."""
+        return TelemetryRecord(tuple(values.get(n, FIELD_BY_NAME[n].value) for n in self.names), self)
+
+
+class TelemetryRecord(Mapping[str, Any]):
+    """One control cycle's record: a read-only mapping of every field of ``FIELDS`` (iterated in
+    ``FIELDS`` order) to its value, held as one tuple of ``values`` in ``layout`` order. Building it
+    costs one tuple, not a 100-key dict, at 8 Hz; ``records_to_columns`` transposes such records
+    directly. ``to_dict()`` gives a plain dict (e.g. for JSON)."""
+
+    __slots__ = ("values_", "layout")
+
+    def __init__(self, values: tuple[Any, ...], layout: RecordLayout) -> None:
+        if len(values) != len(layout.names):
+            raise ValueError(f"telemetry record: {len(values)} values for {len(layout.names)} fields")
+        self.values_ = values
+        self.layout = layout
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values_[self.layout.index[name]]
+
+    def get(self, name: str, default: Any = None) -> Any:
+        i = self.layout.index.get(name)
+        return default if i is None else self.values_[i]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.layout.index
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(FIELD_NAMES)
+
+    def __len__(self) -> int:
+        return len(FIELD_NAMES)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record as a plain dict in ``FIELDS`` order."""
+        v, ix = self.values_, self.layout.index
+        return {n: v[ix[n]] for n in FIELD_NAMES}
+
+    def __repr__(self) -> str:
+        return f"TelemetryRecord({self.to_dict()!r})"
 
 
 def empty_columns(n: int) -> dict[str, np.ndarray]:
@@ -187,7 +268,7 @@ def empty_columns(n: int) -> dict[str, np.ndarray]:
     return {f.name: np.full(n, f.default, dtype=f.np_dtype) for f in FIELDS}
 
 
-def _column(name: str, vals: list[Any], dtype: np.dtype) -> np.ndarray:
+def _column(name: str, vals: Sequence[Any], dtype: np.dtype) -> np.ndarray:
     """Convert one field's values, refusing anything that would change a value silently (a NaN flag,
     a fractional integer, a string)."""
     try:
@@ -224,6 +305,8 @@ def records_to_columns(records: Sequence[Mapping[str, Any]], *, strict: bool = T
     dtype (which must come out float64, int64 or bool). A value that does not fit its dtype (NaN in a
     flag or integer, 2.5 in an integer, a string) raises ``ValueError`` naming the field.
     """
+    if records and all(type(r) is TelemetryRecord for r in records):
+        return _columns_of_records(records)  # type: ignore[arg-type]
     known = FIELD_BY_NAME
     extra: dict[str, None] = {}
     for r in records:
@@ -242,6 +325,18 @@ def records_to_columns(records: Sequence[Mapping[str, Any]], *, strict: bool = T
             raise ValueError(f"{k}: extra field must hold float, int or bool scalars, got {a.dtype}")
         out[k] = a
     return out
+
+
+def _columns_of_records(records: Sequence[TelemetryRecord]) -> dict[str, np.ndarray]:
+    """``records_to_columns`` of ``TelemetryRecord``s: their value tuples transposed, per layout."""
+    by_layout: dict[int, list[int]] = {}
+    for i, r in enumerate(records):
+        by_layout.setdefault(id(r.layout), []).append(i)
+    if len(by_layout) == 1:
+        lay = records[0].layout
+        cols = list(zip(*(r.values_ for r in records), strict=True))
+        return {f.name: _column(f.name, cols[lay.index[f.name]], f.np_dtype) for f in FIELDS}
+    return {f.name: _column(f.name, [r[f.name] for r in records], f.np_dtype) for f in FIELDS}
 
 
 def stack_wheels(columns: Mapping[str, np.ndarray], prefix: str) -> np.ndarray:
@@ -288,25 +383,26 @@ def cm_s_to_rate(v_cm_s: np.ndarray | float, R_w: float) -> np.ndarray:
 def speed_ratio(theta_dot_cmd: np.ndarray, theta_dot_planar: np.ndarray) -> np.ndarray:
     """TRCTL speed ratio per sample (paper Sec. 4.3), ``(N,)`` from two ``(N, 6)`` arrays.
 
-    Per wheel ``|commanded| / |planar|``; the slowest wheel (smallest ``|commanded|``) is dropped —
+    Per wheel ``commanded / planar``, signed: a wheel commanded against its planar direction counts
+    negative, never as progress; the slowest wheel (smallest ``|commanded|``) is dropped —
     it may sit at the centre of the turning circle, where the ratio is meaningless — and the median
     of the other five is returned. A wheel whose planar speed is exactly 0 counts as the slowest, so
     a single such wheel never produces NaN. Rates (rad/s) or linear speeds (any one unit) give the
-    same ratio. The ratio is not clipped: it can exceed 1 on arcs; Table 1's ``f_trctl_speed_ratio``
-    is ``clip_speed_ratio`` of it.
+    same ratio. The ratio is not clipped: it can exceed 1 on arcs and fall below 0 when wheels are
+    commanded backwards; Table 1's ``f_trctl_speed_ratio`` is ``clip_speed_ratio`` of it.
 
     Degenerate rows never warn: a further zero-planar wheel beyond the dropped one counts as ratio 1
     when its command is also 0, +inf otherwise; NaN in a row's inputs gives NaN for that row.
     """
-    c = np.abs(np.asarray(theta_dot_cmd, dtype=np.float64))
-    p = np.abs(np.asarray(theta_dot_planar, dtype=np.float64))
+    c = np.asarray(theta_dot_cmd, dtype=np.float64)
+    p = np.asarray(theta_dot_planar, dtype=np.float64)
     if c.shape != p.shape or c.shape[-1:] != (6,):
         raise ValueError(f"speed_ratio: expected two (N, 6) arrays, got {c.shape} and {p.shape}")
     c2, p2 = c.reshape(-1, 6), p.reshape(-1, 6)
     zero = p2 == 0.0
     with np.errstate(all="ignore"):  # over/underflow of extreme ratios is harmless: inf or 0
         r = np.where(zero, np.where(c2 == 0.0, 1.0, np.inf), c2 / np.where(zero, 1.0, p2))
-    key = np.where(zero, -1.0, c2)  # a zero-planar wheel sorts first, so it is the one dropped
+    key = np.where(zero, -1.0, np.abs(c2))  # a zero-planar wheel sorts first, so it is the one dropped
     order = np.argsort(key, axis=1, kind="stable")
     rest = np.take_along_axis(r, order[:, 1:], axis=1)
     med = np.sort(rest, axis=1)[:, 2]  # the median of five is the third smallest

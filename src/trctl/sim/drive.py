@@ -24,8 +24,9 @@ MuJoCo rows (``Plant.read``), decoded to trctl frames in one vectorised pass at 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -103,7 +104,13 @@ class DriveOptions:
         if self.wheelie_current_threshold is not None:
             w = replace(w, current_threshold=self.wheelie_current_threshold)
         icr = p.icr_middle_threshold if self.params is not None else self.icr_middle_threshold
-        return replace(p, trctl_enabled=self.trctl, icr_middle_threshold=icr, wheelie=w)
+        return replace(
+            p,
+            trctl_enabled=self.trctl,
+            icr_middle_threshold=icr,
+            wheelie=w,
+            control_period=1.0 / self.control_hz,
+        )
 
 
 @dataclass(frozen=True)
@@ -177,7 +184,7 @@ class _Loop:
         self.n_samp = n_samp
         self.per_cycle = self.n_ctrl // n_samp
         self.ctrl = Controller(plant.geom, o.controller_params())
-        self.records: list[dict] = []
+        self.records: list[Mapping[str, Any]] = []
         self.inputs: list[ControllerSample] = []
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
