@@ -1,17 +1,38 @@
-"""Benchmark: the numerical core (contact_angles + wheel_rates), batch and single-sample.
+"""Benchmark: the numerical core (contact_angles + wheel_rates) against the C yardstick, and cold start.
 
-Run on demand: ``python benchmarks/bench_core.py [--n 1000000]``. Prints batch throughput (samples/s,
-one core), single-sample latency, and a naive per-sample loop (the same functions called with N = 1
-for each sample) measured in the same run, with ratios. Floors (issue 2): >= 2 M samples/s batch,
-<= 50 us per single sample on the 2-core project machine.
+Run on demand: ``python benchmarks/bench_core.py [--n 1000000] [--rounds 7] [--no-cold]``.
+
+- **Batch**: N samples through the public ``contact_angles`` + ``wheel_rates`` (new output arrays each
+  call, as a user calls them) and through the same calls with ``out=`` (outputs preallocated and
+  touched once before timing, as the C yardstick times itself). When the C yardstick
+  ``../shared/anchors/cref`` (relative to the repository root) is present, its ``libtrctl.so`` (built by
+  its ``cref.py`` into a temporary folder, loaded through ctypes) runs on the very same samples in the
+  same process; the three are timed in alternation, ``--rounds`` times, and the medians and the ratio
+  trctl / C are printed (> 1: trctl is faster). The yardstick does less per sample (no input screening,
+  no eta output, no above-cap candidate search, uniform scaling only), so equal throughput means trctl
+  runs the same arithmetic faster. The largest rate difference to C is printed over the samples where
+  neither scales nor fails (a check that both computed the same thing).
+- **One sample**: ``SampleSolver.solve`` (the controller's core call) median and p99 over many calls,
+  and the yardstick's one-sample call through ctypes.
+- **Cold start**: ``import trctl`` to the first computed sample (``SampleSolver`` and the batch API at
+  N = 1) in a fresh interpreter, once with an empty numba cache (the very first run after install) and
+  then with that cache warm; target for the warm case < 1 s.
+
+The machine load is printed: on a shared machine the figures vary; only the ratios measured in the same
+run mean much.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -19,6 +40,28 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates  # noqa: E402
+from trctl.core import frames  # noqa: E402
+from trctl.core.contact import ContactAngles  # noqa: E402
+from trctl.core.rates import WheelRates  # noqa: E402
+from trctl.core.sample import SampleSolver  # noqa: E402
+
+CREF = Path(__file__).resolve().parents[1] / ".." / "shared" / "anchors" / "cref"
+_C_GEOM = (
+    "R_w",
+    "l_fd",
+    "l_db",
+    "l_bm",
+    "l_br",
+    "kappa1",
+    "kappa2",
+    "kappa3",
+    "kappa4",
+    "X_od",
+    "Z_od",
+    "Y_of",
+    "Y_om",
+    "Y_or",
+)
 
 
 def make_state(g: RoverGeometry, n: int, psi: np.ndarray, seed: int = 0) -> RoverState:
@@ -33,44 +76,202 @@ def make_state(g: RoverGeometry, n: int, psi: np.ndarray, seed: int = 0) -> Rove
     )
 
 
-def run(g: RoverGeometry, s: RoverState, cmd: DriveCommand) -> np.ndarray:
-    ca = contact_angles(g, s, cmd)
-    return wheel_rates(g, s, ca.eta, cmd).theta_dot
+def load_cref():
+    """The yardstick's ctypes binding, or None where ../shared is absent."""
+    if not (CREF / "cref.py").exists():
+        return None
+    sys.path.insert(0, str(CREF.resolve()))
+    try:
+        import cref  # type: ignore[import-not-found]
+
+        return cref.CRef()
+    except Exception as e:  # noqa: BLE001 - a missing compiler must not stop the benchmark
+        print(f"C yardstick not loaded: {e}")
+        return None
+    finally:
+        sys.path.pop(0)
 
 
-def best_of(f, repeat: int) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        best = min(best, time.perf_counter() - t)
-    return best
+def c_inputs(g: RoverGeometry, s: RoverState) -> dict[str, np.ndarray]:
+    si = frames.state_in(g, s)  # the yardstick works in the internal (paper) frame
+    return dict(
+        wx=si.omega[:, 0],
+        wy=si.omega[:, 1],
+        wz=si.omega[:, 2],
+        beta=si.beta,
+        beta_dot=si.beta_dot,
+        rho1=si.rho[:, 0],
+        rho2=si.rho[:, 1],
+        rho1_dot=si.rho_dot[:, 0],
+        rho2_dot=si.rho_dot[:, 1],
+        psi=si.psi.T,
+    )
+
+
+def empty_outputs(n: int) -> tuple[ContactAngles, WheelRates]:
+    ca = ContactAngles(np.zeros((n, 6)), np.zeros((n, 6), dtype=bool))
+    w = WheelRates(
+        np.zeros((n, 6)),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n, dtype=np.int64),
+        np.zeros((n, 6), dtype=bool),
+        np.zeros(n, dtype=bool),
+        np.zeros(n, dtype=bool),
+    )
+    return ca, w
+
+
+def timed(f) -> float:
+    t = time.perf_counter()
+    f()
+    return time.perf_counter() - t
+
+
+def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib) -> None:
+    s = make_state(g, n, planar_rates(g, cmd).psi)
+    ca_out, w_out = empty_outputs(n)
+
+    def public() -> WheelRates:
+        ca = contact_angles(g, s, cmd)
+        return wheel_rates(g, s, ca.eta, cmd)
+
+    def into() -> WheelRates:
+        contact_angles(g, s, cmd, out=ca_out)
+        return wheel_rates(g, s, ca_out.eta, cmd, out=w_out)
+
+    ref = public()
+    into()
+    runs: dict[str, list[float]] = {"public": [], "out=": []}
+    c_args = None
+    if lib is not None:
+        params = {k: getattr(g, k) for k in _C_GEOM}
+        c_args, keep, c_out = lib._args(
+            params, c_inputs(g, s), cmd.radius, cmd.direction, cmd.cap(g.theta_dot_max)
+        )
+        lib.lib.trctl_batch(*c_args)  # touch the output buffers once, as the yardstick's own timer does
+        runs["C"] = []
+        th_c = frames.wheels_out(g, c_out["th"].T, odd=True)
+        ok = ((c_out["flags"] & 0xC0) == 0) & ~ref.scaled & ~ref.fallback
+        diff = float(np.abs(th_c[ok] - ref.theta_dot[ok]).max()) if ok.any() else math.nan
+    fns = {"public": public, "out=": into}
+    if c_args is not None:
+        fns["C"] = lambda: lib.lib.trctl_batch(*c_args)
+    names = list(fns)
+    for r in range(rounds):
+        for name in names[r % len(names) :] + names[: r % len(names)]:  # rotate who goes first
+            runs[name].append(timed(fns[name]))
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    line = f"[{label}] {n} samples, median of {rounds}: "
+    line += ", ".join(f"{k} {n / v / 1e6:.2f} M/s ({v * 1e3:.0f} ms)" for k, v in med.items())
+    print(line)
+    if "C" in med:
+        print(
+            f"[{label}]   ratio trctl / C: public {med['C'] / med['public']:.2f},"
+            f" out= {med['C'] / med['out=']:.2f}"
+            f"; max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} comparable samples"
+        )
+
+
+def one_sample(g: RoverGeometry, lib, calls: int) -> None:
+    cmd = DriveCommand(5.0, 1)
+    solver = SampleSolver(g)
+    rng = np.random.default_rng(3)
+    psi = planar_rates(g, cmd).psi
+    ins = [
+        (
+            [*rng.normal(0, 0.003, 3)],
+            float(rng.uniform(-0.1, 0.1)),
+            float(rng.normal(0, 0.003)),
+            [*rng.uniform(-0.1, 0.1, 2)],
+            [*rng.normal(0, 0.003, 2)],
+            psi,
+            np.zeros(6),
+        )
+        for _ in range(64)
+    ]
+    for a in ins:
+        solver.solve(cmd, *a)
+    t = np.empty(calls)
+    pc = time.perf_counter
+    for i in range(calls):
+        a = ins[i % 64]
+        t0 = pc()
+        solver.solve(cmd, *a)
+        t[i] = pc() - t0
+    med, p99 = np.median(t) * 1e6, np.percentile(t, 99) * 1e6
+    line = f"[one sample] SampleSolver.solve (arc r=5 m): median {med:.2f} us, p99 {p99:.2f} us"
+    line += " (target <= 10 us)"
+    if lib is not None:
+        s1 = make_state(g, 1, psi)
+        params = {k: getattr(g, k) for k in _C_GEOM}
+        args, keep, out = lib._args(params, c_inputs(g, s1), cmd.radius, cmd.direction, g.theta_dot_max)
+        f = lib.lib.trctl_batch
+        ts = []
+        for _ in range(2000):
+            t0 = pc()
+            f(*args)
+            ts.append(pc() - t0)
+        lib.lib.trctl_time_single.restype = ctypes.c_double
+        ns = lib.lib.trctl_time_single(*args[:4], ctypes.c_long(100000)) / 100000
+        line += f"; C yardstick {ns / 1e3:.2f} us in C, {np.median(ts) * 1e6:.2f} us through ctypes"
+    print(line)
+
+
+COLD = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+import trctl
+from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, wheel_rates
+from trctl.core.sample import SampleSolver
+t1 = time.perf_counter()
+g = RoverGeometry.preset("curiosity")
+cmd = DriveCommand(5.0, 1)
+z = np.zeros(6)
+r = SampleSolver(g).solve(cmd, [0.0, 0.01, 0.0], 0.02, 0.0, [0.01, -0.01], [0.0, 0.0], z, z)
+t2 = time.perf_counter()
+s = RoverState(beta=0.02)
+w = wheel_rates(g, s, contact_angles(g, s, cmd).eta, cmd)
+t3 = time.perf_counter()
+assert np.isfinite(r.theta_dot).all() and np.isfinite(w.theta_dot).all()
+print(t1 - t0, t2 - t0, t3 - t0)
+"""
+
+
+def cold_start() -> None:
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("first run (empty numba cache)", "warm numba cache", "warm numba cache"):
+            out = subprocess.run(
+                [sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True
+            )
+            imp, solve, bat = (float(x) for x in out.stdout.split())
+            print(
+                f"[cold start] {label}: import trctl {imp:.2f} s; first SampleSolver sample at {solve:.2f} s;"
+                f" first batch sample at {bat:.2f} s (warm target < 1 s)"
+            )
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=1_000_000)
-    ap.add_argument("--loop", type=int, default=2000, help="samples in the naive loop")
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--calls", type=int, default=20000, help="one-sample calls timed")
     ap.add_argument("--rover", default="curiosity")
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-start subprocesses")
     args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    lib = load_cref()
+    print(f"C yardstick: {lib.info}" if lib is not None else f"C yardstick: not found at {CREF}")
     g = RoverGeometry.preset(args.rover)
     for label, cmd in (("straight", DriveCommand(math.inf, 1)), ("arc r=5 m", DriveCommand(5.0, 1))):
-        psi = planar_rates(g, cmd).psi
-        big = make_state(g, args.n, psi)
-        t_batch = best_of(lambda big=big, cmd=cmd: run(g, big, cmd), 3)
-        singles = [big.take(i) for i in range(args.loop)]
-        run(g, singles[0], cmd)
-        t_loop = best_of(lambda singles=singles, cmd=cmd: [run(g, s1, cmd) for s1 in singles], 3)
-        one = singles[0]
-        t_one = best_of(lambda one=one, cmd=cmd: run(g, one, cmd), 200)
-        batch_rate = args.n / t_batch
-        loop_rate = args.loop / t_loop
-        print(f"[{label}] batch: {args.n} samples in {t_batch:.3f} s = {batch_rate / 1e6:.2f} M samples/s"
-              f" (floor 2 M/s: {'ok' if batch_rate >= 2e6 else 'MISSED'})")  # fmt: skip
-        print(f"[{label}] single sample: {t_one * 1e6:.1f} us (floor 50 us: "
-              f"{'ok' if t_one <= 50e-6 else 'MISSED'})")  # fmt: skip
-        print(f"[{label}] naive per-sample loop: {loop_rate:.0f} samples/s, {1e6 / loop_rate:.1f} us each;"
-              f" batch is {batch_rate / loop_rate:.0f}x the loop")  # fmt: skip
+        batch(g, label, cmd, args.n, args.rounds, lib)
+    one_sample(g, lib, args.calls)
+    if not args.no_cold:
+        cold_start()
+    print(f"load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

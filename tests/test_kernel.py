@@ -3,16 +3,12 @@
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from trctl import DriveCommand, RoverGeometry, RoverState, planar_rates
-from trctl.core import _kernel
 from trctl.core.contact import _contact_internal, _contact_numpy
 from trctl.core.rates import _rates_block, _rates_kernel
-
-pytestmark = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba not installed")
 
 
 def wild_state(rng: np.random.Generator, n: int, psi: np.ndarray, k: float) -> RoverState:

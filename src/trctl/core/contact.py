@@ -58,22 +58,29 @@ def sanitized(s: RoverState) -> RoverState:
     """The state with every non-finite entry replaced by 0, so arithmetic on it raises no warnings;
     the samples it touched must be masked by ``input_valid``."""
     return RoverState(
-        **{k: np.nan_to_num(getattr(s, k), nan=0.0, posinf=0.0, neginf=0.0) for k in
-           ("omega", "beta", "beta_dot", "rho", "rho_dot", "psi")}
-    )  # fmt: skip
+        **{
+            k: np.nan_to_num(getattr(s, k), nan=0.0, posinf=0.0, neginf=0.0)
+            for k in ("omega", "beta", "beta_dot", "rho", "rho_dot", "psi")
+        }
+    )
 
 
 def _contact_internal(
-    geom: RoverGeometry, s: RoverState, v_body: np.ndarray, fallback: np.ndarray, min_speed: float
+    geom: RoverGeometry,
+    s: RoverState,
+    v_body: np.ndarray,
+    fallback: np.ndarray,
+    min_speed: float,
+    out: ContactAngles | None = None,
 ) -> ContactAngles:
-    if not _kernel.AVAILABLE:
-        return _contact_numpy(geom, s, v_body, fallback, min_speed)
+    """The compiled contact-angle path, internal frame; ``v_body`` and ``fallback`` may be one row."""
     L, lim = _kernel.link_table(geom)
-    eta, failed, _ = _kernel.contact_kernel(
-        s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(v_body, dtype=float),
-        np.ascontiguousarray(fallback, dtype=float), float(min_speed), L, lim,
-    )  # fmt: skip
-    return ContactAngles(eta, failed)
+    res = out if out is not None else ContactAngles(np.empty((s.n, 6)), np.empty((s.n, 6), dtype=bool))
+    state = (s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi)
+    _kernel.contact_into(
+        state, v_body, fallback, min_speed, L, lim, res.eta, res.failed, np.empty((s.n, 6), dtype=bool)
+    )
+    return res
 
 
 def _contact_numpy(
@@ -99,22 +106,32 @@ def _contact_numpy(
 
 
 def _fallback_internal(geom: RoverGeometry, fallback: np.ndarray | float, n: int) -> np.ndarray:
-    """The caller's fallback angles as (N, 6), internal frame; non-finite entries count as 0 (the
-    kernel and the numpy path both replace them)."""
+    """The caller's fallback angles as (N, 6) or one row (1, 6), internal frame; non-finite entries
+    count as 0 (the kernel and the numpy path both replace them)."""
     if isinstance(fallback, float | int):
-        return np.full((n, 6), -float(fallback) if geom.reversed else float(fallback))
+        return np.full((1, 6), -float(fallback) if geom.reversed else float(fallback))
     f = np.asarray(fallback, dtype=float)
-    if f.shape != (n, 6):
-        f = np.broadcast_to(f, (n, 6))
+    if f.ndim < 2 or f.shape[0] != n:
+        f = np.broadcast_to(f, (n, 6))[:1] if n > 0 else np.broadcast_to(f, (0, 6))
     return frames.wheels_in(geom, f, odd=True)
 
 
-def _out(geom: RoverGeometry, c: ContactAngles) -> ContactAngles:
+def _check_out(out: ContactAngles, n: int) -> None:
+    if out.eta.shape != (n, 6) or out.eta.dtype != np.float64 or not out.eta.flags.c_contiguous:
+        raise ValueError(f"out.eta: expected a C-contiguous float64 array of shape ({n}, 6)")
+    if out.failed.shape != (n, 6) or out.failed.dtype != np.bool_ or not out.failed.flags.c_contiguous:
+        raise ValueError(f"out.failed: expected a C-contiguous bool array of shape ({n}, 6)")
+
+
+def _out(geom: RoverGeometry, c: ContactAngles, out: ContactAngles | None = None) -> ContactAngles:
     if not geom.reversed:
         return c
-    return ContactAngles(
-        frames.wheels_out(geom, c.eta, odd=True), frames.wheels_out(geom, c.failed, odd=False)
-    )
+    eta, failed = frames.wheels_out(geom, c.eta, odd=True), frames.wheels_out(geom, c.failed, odd=False)
+    if out is None:
+        return ContactAngles(eta, failed)
+    out.eta[...] = eta
+    out.failed[...] = failed
+    return out
 
 
 def contact_angles(
@@ -124,6 +141,7 @@ def contact_angles(
     *,
     fallback: np.ndarray | float = 0.0,
     min_speed: float | None = None,
+    out: ContactAngles | None = None,
 ) -> ContactAngles:
     """Estimate each wheel's contact angle with the flat-ground velocity approximation (Sec. 2.6).
 
@@ -132,15 +150,19 @@ def contact_angles(
     a turn in place; attitude and suspension rates are the measured ones (eqs 16-24). Wheels whose
     inputs are bad or whose wheel-frame speed is below ``min_speed`` (default 1e-3 R_w theta_dot_max)
     are flagged in ``failed`` and given ``fallback`` (scalar, (6,) or (N, 6); the controller passes the
-    last good estimate).
+    last good estimate). ``out``: a ``ContactAngles`` of C-contiguous arrays (N, 6) (float64, bool) to
+    write the results into and return, instead of new arrays.
     """
     s = frames.state_in(geom, state)
+    if out is not None:
+        _check_out(out, s.n)
     xdot0 = planar_internal(geom, frames.cmd_in(geom, cmd)).xdot
-    v = np.zeros((s.n, 3))
-    v[:, 0] = xdot0
+    v = np.array([[xdot0, 0.0, 0.0]])  # the same for every sample
     ms = MIN_SPEED_FRACTION * geom.R_w * cmd.cap(geom.theta_dot_max) if min_speed is None else min_speed
-    res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), ms)
-    return _out(geom, res)
+    res = _contact_internal(
+        geom, s, v, _fallback_internal(geom, fallback, s.n), ms, None if geom.reversed else out
+    )
+    return _out(geom, res, out)
 
 
 def contact_angles_for_velocity(
@@ -158,7 +180,7 @@ def contact_angles_for_velocity(
     ``state``.
     """
     s = frames.state_in(geom, state)
-    v = np.broadcast_to(np.asarray(v_body, dtype=float), (s.n, 3))
-    v = frames.vector_in(geom, v)
+    v = np.asarray(v_body, dtype=float)
+    v = frames.vector_in(geom, v.reshape(1, 3) if v.shape == (3,) else np.broadcast_to(v, (s.n, 3)))
     res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), min_speed)
     return _out(geom, res)

@@ -40,8 +40,6 @@ from .tolerances import CAP_TOL, SINGULAR
 
 __all__ = ["WheelRates", "wheel_rates", "wheel_rates_for_velocity"]
 
-_CHUNK = 8192  # samples per block: keeps the (block, 6) temporaries in cache
-
 
 @dataclass(frozen=True)
 class WheelRates:
@@ -100,16 +98,71 @@ def _solve_candidates(
     return xdot, zdot, wz, valid
 
 
-def _rates_kernel(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+def _empty(n: int) -> WheelRates:
+    return WheelRates(
+        np.empty((n, 6)),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n, dtype=np.int64),
+        np.empty((n, 6), dtype=bool),
+        np.empty(n, dtype=bool),
+        np.empty(n, dtype=bool),
+    )
+
+
+def _check_out(out: WheelRates, n: int) -> None:
+    for f, shape, dtype in (
+        ("theta_dot", (n, 6), np.float64),
+        ("xdot", (n,), np.float64),
+        ("zdot", (n,), np.float64),
+        ("omega_z", (n,), np.float64),
+        ("limiting_wheel", (n,), np.int64),
+        ("failed", (n, 6), np.bool_),
+        ("fallback", (n,), np.bool_),
+        ("scaled", (n,), np.bool_),
+    ):
+        a = getattr(out, f)
+        if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype or not a.flags.c_contiguous:
+            raise ValueError(
+                f"out.{f}: expected a C-contiguous {np.dtype(dtype).name} array of shape {shape}"
+            )
+
+
+def _rates_kernel(
+    geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand, out: WheelRates | None = None
+) -> WheelRates:
+    """The compiled rates path, internal frame; ``eta`` (N, 6) or one row (1, 6)."""
     planar = planar_internal(geom, cmd)
     L, lim = _kernel.link_table(geom)
-    out = _kernel.rates_kernel(
-        s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi, np.ascontiguousarray(eta, dtype=float),
-        L, lim, geom.R_w, cmd.cap(geom.theta_dot_max), cmd.is_straight,
-        0.0 if cmd.is_straight else cmd.radius, float(cmd.direction),
-        rolling_sense(geom, cmd), planar.theta_dot, planar.xdot, planar.omega_z,
-    )  # fmt: skip
-    return WheelRates(*out)
+    res = out if out is not None else _empty(s.n)
+    command = (
+        geom.R_w,
+        cmd.cap(geom.theta_dot_max),
+        cmd.is_straight,
+        0.0 if cmd.is_straight else cmd.radius,
+        float(cmd.direction),
+    )
+    _kernel.rates_into(
+        (s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi),
+        eta,
+        L,
+        lim,
+        command,
+        rolling_sense(geom, cmd),
+        (planar.theta_dot, planar.xdot, planar.omega_z),
+        (
+            res.theta_dot,
+            res.xdot,
+            res.zdot,
+            res.omega_z,
+            res.limiting_wheel,
+            res.failed,
+            res.fallback,
+            res.scaled,
+        ),
+    )
+    return res
 
 
 def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
@@ -181,56 +234,58 @@ def _turn_in_place(geom: RoverGeometry, n: int, cmd: DriveCommand) -> WheelRates
         xdot=np.full(n, p.xdot),
         zdot=np.zeros(n),
         omega_z=np.full(n, p.omega_z),
-        limiting_wheel=np.full(n, int(np.argmax(np.abs(p.theta_dot)))),
+        limiting_wheel=np.full(n, int(np.argmax(np.abs(p.theta_dot))), dtype=np.int64),
         failed=np.zeros((n, 6), dtype=bool),
         fallback=np.ones(n, dtype=bool),
         scaled=np.zeros(n, dtype=bool),
     )
 
 
-def _out(geom: RoverGeometry, w: WheelRates) -> WheelRates:
-    if not geom.reversed:
+def _out(geom: RoverGeometry, w: WheelRates, out: WheelRates | None = None) -> WheelRates:
+    if geom.reversed:
+        w = WheelRates(
+            theta_dot=frames.wheels_out(geom, w.theta_dot, odd=True),
+            xdot=-w.xdot,
+            zdot=w.zdot,
+            omega_z=w.omega_z,
+            limiting_wheel=frames.wheel_index_out(geom, w.limiting_wheel),
+            failed=frames.wheels_out(geom, w.failed, odd=False),
+            fallback=w.fallback,
+            scaled=w.scaled,
+        )
+    if out is None or out is w:
         return w
-    return WheelRates(
-        theta_dot=frames.wheels_out(geom, w.theta_dot, odd=True),
-        xdot=-w.xdot,
-        zdot=w.zdot,
-        omega_z=w.omega_z,
-        limiting_wheel=frames.wheel_index_out(geom, w.limiting_wheel),
-        failed=frames.wheels_out(geom, w.failed, odd=False),
-        fallback=w.fallback,
-        scaled=w.scaled,
-    )
+    for f in WheelRates.__dataclass_fields__:
+        getattr(out, f)[...] = getattr(w, f)
+    return out
 
 
-def _concat(parts: list[WheelRates]) -> WheelRates:
-    if len(parts) == 1:
-        return parts[0]
-    return WheelRates(
-        *(np.concatenate([getattr(p, f) for p in parts]) for f in WheelRates.__dataclass_fields__)
-    )
-
-
-def wheel_rates(geom: RoverGeometry, state: RoverState, eta: np.ndarray, cmd: DriveCommand) -> WheelRates:
+def wheel_rates(
+    geom: RoverGeometry,
+    state: RoverState,
+    eta: np.ndarray,
+    cmd: DriveCommand,
+    *,
+    out: WheelRates | None = None,
+) -> WheelRates:
     """TRCTL wheel-rate commands, the fastest wheel at the cap (Sec. 2.7 steps 1 and 2).
 
     ``eta`` (N, 6) or (6,) are the contact angles (from ``contact_angles``). A turn in place always
-    uses the planar rates (Sec. 6). See the module docstring for the cap and fallback rules.
+    uses the planar rates (Sec. 6). See the module docstring for the cap and fallback rules. ``out``: a
+    ``WheelRates`` of C-contiguous arrays of the shapes and dtypes above (float64; ``limiting_wheel``
+    int64; flags bool) to write the results into and return, instead of new arrays.
     """
     s = frames.state_in(geom, state)
+    if out is not None:
+        _check_out(out, s.n)
     c = frames.cmd_in(geom, cmd)
     e = np.asarray(eta, dtype=float)
     if e.shape != (s.n, 6):
-        e = np.broadcast_to(e, (s.n, 6))
+        e = np.broadcast_to(e, (s.n, 6))[:1] if s.n > 0 else np.broadcast_to(e, (0, 6))
     e = frames.wheels_in(geom, e, odd=True)
     if c.is_turn_in_place:
-        return _out(geom, _turn_in_place(geom, s.n, c))
-    if _kernel.AVAILABLE:
-        return _out(geom, _rates_kernel(geom, s, e, c))
-    parts = [
-        _rates_block(geom, s.take(slice(a, a + _CHUNK)), e[a : a + _CHUNK], c) for a in range(0, s.n, _CHUNK)
-    ]
-    return _out(geom, _concat(parts))
+        return _out(geom, _turn_in_place(geom, s.n, c), out)
+    return _out(geom, _rates_kernel(geom, s, e, c, None if geom.reversed else out), out)
 
 
 def wheel_rates_for_velocity(
