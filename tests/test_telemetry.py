@@ -33,8 +33,10 @@ EXTRA_SCALARS = [
     "limiting_wheel", "f_fault_timeout", "f_input_fault", "roll", "pitch", "yaw", "differential",
     "bogie_l", "bogie_r", "step_length", "step_delta_heading", "step_elapsed", "theta_dot_cap",
     "rate_change_limited", "wheel_lifted_lm", "wheel_lifted_lr", "wheel_lifted_rm", "wheel_lifted_rr",
+    "f_trctl_variant", "f_velocity_source", "f_torque_feedback_fail",
 ]  # fmt: skip
-EXTRA_WHEELS = ["steer", "steer_cmd", "current", "wheel_pos_cmd"]
+EXTRA_WHEELS = ["steer", "steer_cmd", "current", "wheel_pos_cmd", "f_torque_desired", "f_torque_measured",
+                "f_torque_correction"]  # fmt: skip
 
 
 def _expand(prefixes):
@@ -66,8 +68,10 @@ def test_every_contract_field_is_declared_once_with_its_dtype():
         "wheel_lifted_lr",
         "wheel_lifted_rm",
         "wheel_lifted_rr",
+        "f_torque_feedback_fail",
     ]
     ints = ["f_trctl_algorithm", "f_trctl_control_mode", "f_trctl_telem_mode", "step_id"]
+    ints += ["f_trctl_variant", "f_velocity_source"]
     ints += ["cmd_direction", "limiting_wheel"]
     assert {dt[n] for n in bools} == {"bool"}
     assert {dt[n] for n in ints} == {"int64"}

@@ -71,13 +71,17 @@ import numpy as np
 
 from ..core import frames
 from ..core.ackermann import check_steering, planar_rates
+from ..core.contact import contact_angles_for_velocity
 from ..core.geometry import RoverGeometry
+from ..core.rates import wheel_rates
 from ..core.rotations import world_rates
 from ..core.sample import SampleResult, SampleSolver
-from ..core.state import DriveCommand
+from ..core.state import DriveCommand, RoverState
 from ..io.telemetry import FIELD_NAMES, RecordLayout, TelemetryRecord, empty_record, wheel_fields
-from .params import Algorithm, ControllerParams, ControlMode, TelemMode
+from .params import Algorithm, ControllerParams, ControlMode, TelemMode, Variant, VelocitySource
 from .step import DriveStep, planar_reason, step_timeout
+from .torque_feedback import TorqueFeedback
+from .velocity import VelocityEstimator
 from .wheelie import WheelieSuppressor
 
 __all__ = [
@@ -111,7 +115,10 @@ class ControllerSample:
     - ``beta`` rad and ``rho`` (2,) (left, right) rad; ``beta_dot`` and ``rho_dot`` measured rates, rad/s,
       NaN (the default) when not measured: the controller computes them from the angles;
     - ``steer`` (6,) measured steering angles, rad; ``current`` (6,) drive currents, A;
-    - ``step``: the active drive primitive, ``None`` when not driving.
+    - ``step``: the active drive primitive, ``None`` when not driving;
+    - ``velocity_fix``: a measured body velocity that arrived this cycle (visual odometry),
+      ``(t_capture, vx, vy, vz)`` in s and m/s, body axes (conventions §6), or ``None``; used with
+      ``velocity_source = "measured"`` (``trctl.control.velocity``).
     """
 
     time: float
@@ -126,6 +133,7 @@ class ControllerSample:
     steer: Sequence[float] = (0.0,) * 6
     current: Sequence[float] = (0.0,) * 6
     step: DriveStep | None = None
+    velocity_fix: tuple[float, float, float, float] | None = None
 
 
 @dataclass(slots=True)
@@ -205,6 +213,12 @@ class CycleRecord:
     steer_cmd: Sequence[float] = _ZERO6
     current: Sequence[float] = _NAN6
     wheel_pos: Sequence[float] = _NAN6
+    variant: int = 0
+    velocity_source: int = 0
+    tf_fail: bool = False
+    torque_desired: Sequence[float] = _NAN6
+    torque_measured: Sequence[float] = _NAN6
+    torque_correction: Sequence[float] = _ZERO6
 
 
 #: Telemetry field -> the ``CycleRecord`` attribute (a scalar) that fills it.
@@ -218,7 +232,8 @@ RECORD_SCALARS: dict[str, str] = {
     "omega_z_cmd": "omega_z", "odometry": "odometry", "limiting_wheel": "limiting_wheel",
     "f_fault_timeout": "fault_timeout", "f_input_fault": "input_fault",
     "rate_change_limited": "rate_change_limited", "roll": "roll", "pitch": "pitch", "yaw": "yaw",
-    "differential": "beta",
+    "differential": "beta", "f_trctl_variant": "variant", "f_velocity_source": "velocity_source",
+    "f_torque_feedback_fail": "tf_fail",
 }  # fmt: skip
 
 _GROUPS: dict[tuple[str, ...], str] = {
@@ -234,6 +249,8 @@ RECORD_WHEELS: dict[str, str] = {
     "f_contact_angle": "eta", "f_theta_dot_cmd": "theta_dot", "f_wheel_rate_cmd": "rate_cm_s",
     "f_wheel_rate_ack": "ack_cm_s", "f_contact_fail": "contact_fail", "f_rate_fail": "rate_fail",
     "steer": "steer", "steer_cmd": "steer_cmd", "current": "current", "wheel_pos_cmd": "wheel_pos",
+    "f_torque_desired": "torque_desired", "f_torque_measured": "torque_measured",
+    "f_torque_correction": "torque_correction",
 }  # fmt: skip
 
 _SCALAR_KEYS = tuple(RECORD_SCALARS)
@@ -313,7 +330,30 @@ class Controller:
     def reset(self) -> None:
         """Forget every cycle-to-cycle state (new drive)."""
         P = self.params
-        self._cy = CycleRecord(control_mode=int(P.control_mode), telem_mode=int(P.telem_mode))
+        self._cy = CycleRecord(
+            control_mode=int(P.control_mode), telem_mode=int(P.telem_mode), variant=int(P.variant)
+        )
+        tf = P.torque_feedback
+        self._tf = (
+            TorqueFeedback(
+                self.geom,
+                gain=tf.gain,
+                max_correction=tf.max_correction,
+                filter_tau=tf.filter_tau,
+                mass=tf.mass,
+                com=(tf.com_x, tf.com_y, tf.com_z),
+                gravity=tf.gravity,
+                torque_per_amp=tf.torque_per_amp,
+                no_load_current=tf.no_load_current,
+                weights=tf.weights,
+            )  # fmt: skip
+            if P.variant == Variant.TORQUE_FEEDBACK
+            else None
+        )
+        self._vel = (
+            VelocityEstimator(P.velocity_max_age) if P.velocity_source == VelocitySource.MEASURED else None
+        )
+        self._dt_cycle = 0.0
         self._faults: list[str] = []
         self._eta_good = [0.0] * 6
         self._t_last = _NAN
@@ -376,6 +416,8 @@ class Controller:
         self._td_prev = [0.0] * 6
         self._xdot_prev = self._zdot_prev = self._wz_prev = 0.0
         self._wheelie.reset()
+        if self._tf is not None:
+            self._tf.reset()
 
     @property
     def timeout(self) -> float:
@@ -401,7 +443,11 @@ class Controller:
         cy = self._cy
         self._faults = faults = []
         t = self._read(s, cy)
+        t_prev = self._t_last
         dt_ok, gap = self._sample_time(t)
+        self._dt_cycle = t - t_prev if (dt_ok and t_prev == t_prev) else 0.0
+        if self._vel is not None:
+            self._measured_velocity(s, t)
         self._suspension_rates(s, cy, t, dt_ok, gap)
         self._integrate(self._clock_tick(t, dt_ok))
         driving = self._manage_step(s.step)
@@ -439,6 +485,21 @@ class Controller:
         if not (all(map(_isfinite, current)) and (roll + pitch + yaw) * 0.0 == 0.0):
             self._faults.append("non-finite current or attitude")
         return t
+
+    def _measured_velocity(self, s: ControllerSample, t: float) -> None:
+        """Feed the gyro and any new velocity fix to the estimator (``velocity_source = measured``)."""
+        vel = self._vel
+        assert vel is not None
+        vel.gyro(t, self._omega)
+        fix = s.velocity_fix
+        if fix is not None:
+            try:
+                tc, vx, vy, vz = (float(v) for v in fix)
+            except (TypeError, ValueError):
+                self._faults.append("malformed velocity fix")
+                return
+            if not vel.fix(tc, (vx, vy, vz)):
+                self._faults.append("velocity fix rejected (non-finite, out of order or from the future)")
 
     # ---- 2. time
     def _sample_time(self, t: float) -> tuple[bool, bool]:
@@ -595,8 +656,9 @@ class Controller:
     # ---- 6. the core
     def _solve(self, cy: CycleRecord, driving: bool) -> SampleResult:
         """The core decides whether the sample is fit for TRCTL (finite, angles and rates within the
-        geometry's limits, |psi| < 90 deg) and estimates the contact angles in the same call."""
-        return self._solver.solve(
+        geometry's limits, |psi| < 90 deg) and estimates the contact angles in the same call; with a
+        fresh measured velocity the angles (and rates) come from it instead of eq 10."""
+        res = self._solver.solve(
             self._cmd if driving else None,
             self._omega,
             cy.beta,
@@ -607,6 +669,32 @@ class Controller:
             self._eta_good,
             rates=not self._step_planar,
         )
+        cy.velocity_source = 0
+        if self._vel is None or not driving or self._step_planar or self._cmd is None:
+            return res
+        v = self._vel.estimate(self._t_last)
+        if v is None or not all(res.inputs_valid.tolist()):
+            return res
+        cy.velocity_source = 1
+        return self._solve_for_velocity(cy, res, v)
+
+    def _solve_for_velocity(
+        self, cy: CycleRecord, res: SampleResult, v: tuple[float, float, float]
+    ) -> SampleResult:
+        """Contact angles for the measured body velocity ``v`` (``contact_angles_for_velocity``) and the
+        TRCTL rates on them (``wheel_rates``): the batch core on one sample."""
+        assert self._cmd is not None
+        st = RoverState(
+            omega=np.array(self._omega), beta=np.array([cy.beta]), beta_dot=np.array([cy.beta_dot]),
+            rho=np.array(cy.rho), rho_dot=np.array([cy.rho_dot_l, cy.rho_dot_r]), psi=np.array(cy.steer),
+        )  # fmt: skip
+        ca = contact_angles_for_velocity(self.geom, st, np.array(v), fallback=np.array(self._eta_good))
+        w = wheel_rates(self.geom, st, ca.eta, self._cmd)
+        return SampleResult(
+            ca.eta[0], ca.failed[0], res.inputs_valid, w.theta_dot[0], float(w.xdot[0]), float(w.zdot[0]),
+            float(w.omega_z[0]), int(w.limiting_wheel[0]), w.failed[0], bool(w.fallback[0]),
+            bool(w.scaled[0]),
+        )  # fmt: skip
 
     # ---- 7. commands
     def _command(self, cy: CycleRecord, res: SampleResult, state_ok: bool) -> Algorithm:
@@ -625,6 +713,8 @@ class Controller:
             kx, kw, limiting = self._planar_motion
             kz, adaptive = 0.0, False
         cap = self._step_cap
+        if self._tf is not None:
+            td = self._torque_feedback(cy, td, eta, cap, adaptive and state_ok)
         wheelie: Sequence[bool] = (False,) * 4
         lifted: Sequence[bool] = (False,) * 4
         f = 1.0
@@ -645,6 +735,23 @@ class Controller:
         cy.ack_cm_s = self._ack_cm
         cy.speed_ratio = scalar_speed_ratio(td, self._ack)
         return Algorithm.ADAPTIVE if adaptive else Algorithm.PLANAR
+
+    def _torque_feedback(
+        self, cy: CycleRecord, td: list[float], eta: list[float], cap: float, apply: bool
+    ) -> list[float]:
+        """The torque-feedback correction of TRCTL's rates (``trctl.control.torque_feedback``), its
+        telemetry into ``cy``; only on adaptive samples with good inputs (``apply``)."""
+        tf = self._tf
+        assert tf is not None
+        r = tf.update(
+            td, cap, self._dt_cycle, eta=eta, beta=cy.beta, rho=cy.rho, psi=cy.steer, roll=cy.roll,
+            pitch=cy.pitch, current=cy.current, apply=apply,
+        )  # fmt: skip
+        cy.torque_desired, cy.torque_measured, cy.torque_correction = r.desired, r.measured, r.correction
+        cy.tf_fail = r.failed
+        if r.failed:
+            self._faults.append("torque feedback off: a drive current is not finite")
+        return r.theta_dot
 
     def _wheelie_step(
         self, cy: CycleRecord, td: list[float], cap: float, correct: bool
@@ -697,6 +804,11 @@ class Controller:
         cy.wheelie = cy.lifted = (False,) * 4
         cy.rate_change_limited = False
         cy.speed_ratio = 0.0
+        cy.torque_desired, cy.torque_measured, cy.torque_correction = _NAN6, _NAN6, _ZERO6
+        cy.tf_fail = False
+        cy.velocity_source = 0
+        if self._tf is not None:
+            self._tf.reset()
         return Algorithm.PLANAR if (not P.trctl_enabled or self._step_planar) else P.algorithm
 
     # ---- 8. output and record

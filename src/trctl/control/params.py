@@ -13,6 +13,9 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     max_dt = 1.0                  # s, a gap longer than this resets the rate estimate (flagged)
     control_period = 0.125        # s, the period the controller is called at (8 Hz, Sec. 4.1)
     max_wheel_accel = 0.0         # rad/s^2, bound on a wheel command's rate of change; 0: off
+    variant = "trctl"             # "trctl" | "torque_feedback" (Sec. 7.1; trctl.control.torque_feedback)
+    velocity_source = "flat_ground"  # "flat_ground" (eq 10) | "measured" (VO fixes, trctl.control.velocity)
+    velocity_max_age = 2.0        # s, a measured velocity older than this falls back to eq 10
 
     [wheelie]                     # Sec. 3 and 6; see trctl.wheelie
     enabled = true
@@ -23,6 +26,19 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     gain_angle = 2.0              # correction, fraction of the cap per rad of rho
     gain_rate = 4.0               # correction, fraction of the cap per rad/s of rho_dot
     max_correction = 0.5          # largest correction, fraction of the cap
+
+    [torque_feedback]             # Sec. 7.1; used only with variant = "torque_feedback"
+    gain = 0.5                    # correction, fraction of the cap per (m g R_w / 6) of torque error
+    max_correction = 0.2          # largest correction, fraction of the cap
+    filter_tau = 0.5              # s, low-pass time constant of the correction
+    mass = 900.0                  # kg, the whole rover (Curiosity-like; set your rover's)
+    com_x = 0.0                   # m, centre of mass from O, body axes (user frame)
+    com_y = 0.0
+    com_z = -0.5
+    gravity = 3.71                # m/s^2 (Mars; 9.81 on Earth)
+    torque_per_amp = 18.75        # N m/A at the wheel above the no-load current
+    no_load_current = 0.05        # A
+    objective = "resultant"       # "resultant" (least summed squared contact force) | "traction"
 
     [timeout]                     # Sec. 6 (Sol 1786)
     enabled = true
@@ -50,6 +66,10 @@ from typing import Any
 
 __all__ = [
     "Algorithm",
+    "Objective",
+    "TorqueFeedbackParams",
+    "Variant",
+    "VelocitySource",
     "ControlMode",
     "ControllerParams",
     "TelemMode",
@@ -78,6 +98,30 @@ class TelemMode(IntEnum):
 
     WORLD = 0
     ROVER = 1
+
+
+class Variant(IntEnum):
+    """Which rate law drives adaptive samples (``f_trctl_variant``): TRCTL's no-slip rates, or those plus
+    the torque-feedback correction of Sec. 7.1 (``trctl.control.torque_feedback``)."""
+
+    TRCTL = 0
+    TORQUE_FEEDBACK = 1
+
+
+class VelocitySource(IntEnum):
+    """Where the contact-angle estimate takes the body velocity from (``f_velocity_source``): the
+    flat-ground approximation of eq 10, or a measured velocity (``trctl.control.velocity``) while fresh."""
+
+    FLAT_GROUND = 0
+    MEASURED = 1
+
+
+class Objective(IntEnum):
+    """The torque-feedback objective: least summed squared resultant contact force, or least traction
+    (normal and side forces weighted 1e-3), ``trctl.core.traction``."""
+
+    RESULTANT = 0
+    TRACTION = 1
 
 
 def _check_number(
@@ -187,6 +231,49 @@ class TimeoutParams:
 
 
 @dataclass(frozen=True)
+class TorqueFeedbackParams:
+    """The torque-feedback correction (paper Sec. 7.1; ``trctl.control.torque_feedback``): ``gain``,
+    ``max_correction`` (fractions of the cap), ``filter_tau`` (s), the rover's ``mass`` (kg), centre of
+    mass ``com_x``, ``com_y``, ``com_z`` (m from O, body axes), ``gravity`` (m/s^2), the motor model's
+    ``torque_per_amp`` (N m/A at the wheel) and ``no_load_current`` (A), and the ``objective``."""
+
+    gain: float = 0.5
+    max_correction: float = 0.2
+    filter_tau: float = 0.5
+    mass: float = 900.0
+    com_x: float = 0.0
+    com_y: float = 0.0
+    com_z: float = -0.5
+    gravity: float = 3.71
+    torque_per_amp: float = 18.75
+    no_load_current: float = 0.05
+    objective: Objective = Objective.RESULTANT
+
+    _SPEC = {
+        "gain": ("num", 0.0, False, 100.0),
+        "max_correction": ("num", 0.0, False, 1.0),
+        "filter_tau": ("num", 0.0, False, 60.0),  # s
+        "mass": ("num", 0.1, False, 1e5),  # kg: a toy rover to a crewed one
+        "com_x": ("num", -5.0, False, 5.0),  # m
+        "com_y": ("num", -5.0, False, 5.0),
+        "com_z": ("num", -5.0, False, 5.0),
+        "gravity": ("num", 0.1, False, 30.0),  # m/s^2
+        "torque_per_amp": ("num", 0.0, True, 1e4),  # N m/A
+        "no_load_current": ("num", 0.0, False, 100.0),  # A
+        "objective": (Objective, 0, False, 0),
+    }
+
+    def __post_init__(self) -> None:
+        for k, v in _validate(type(self), asdict(self), "torque_feedback", self._SPEC).items():
+            object.__setattr__(self, k, v)
+
+    @property
+    def weights(self) -> tuple[float, float, float]:
+        """``(w_T, w_N, w_S)`` of ``trctl.core.traction.quasi_static_forces`` for the objective."""
+        return (1.0, 1.0, 1.0) if self.objective == Objective.RESULTANT else (1.0, 1e-3, 1e-3)
+
+
+@dataclass(frozen=True)
 class ControllerParams:
     """All parameters of ``trctl.Controller`` (module docstring for the TOML layout and defaults)."""
 
@@ -200,8 +287,12 @@ class ControllerParams:
     max_dt: float = 1.0
     control_period: float = 0.125
     max_wheel_accel: float = 0.0
+    variant: Variant = Variant.TRCTL
+    velocity_source: VelocitySource = VelocitySource.FLAT_GROUND
+    velocity_max_age: float = 2.0
     wheelie: WheelieParams = field(default_factory=WheelieParams)
     timeout: TimeoutParams = field(default_factory=TimeoutParams)
+    torque_feedback: TorqueFeedbackParams = field(default_factory=TorqueFeedbackParams)
 
     _SPEC = {
         "trctl_enabled": ("bool", 0, False, 0),
@@ -214,6 +305,9 @@ class ControllerParams:
         "max_dt": ("num", 0.0, True, 60.0),  # s
         "control_period": ("num", 0.01, False, 1.0),  # s: 1 to 100 Hz
         "max_wheel_accel": ("num", 0.0, False, 1000.0),  # rad/s^2, 0 off
+        "variant": (Variant, 0, False, 0),
+        "velocity_source": (VelocitySource, 0, False, 0),
+        "velocity_max_age": ("num", 0.0, True, 3600.0),  # s
     }
 
     def __post_init__(self) -> None:
@@ -227,6 +321,8 @@ class ControllerParams:
             )
         if not isinstance(self.wheelie, WheelieParams) or not isinstance(self.timeout, TimeoutParams):
             raise ValueError("controller: wheelie and timeout must be WheelieParams and TimeoutParams")
+        if not isinstance(self.torque_feedback, TorqueFeedbackParams):
+            raise ValueError("controller: torque_feedback must be TorqueFeedbackParams")
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict[str, Any]:
@@ -235,7 +331,10 @@ class ControllerParams:
         for k, v in c.items():
             if isinstance(v, IntEnum):
                 c[k] = v.name.lower()
-        return {"controller": c, "wheelie": asdict(self.wheelie), "timeout": asdict(self.timeout)}
+        tf = asdict(self.torque_feedback)
+        tf["objective"] = self.torque_feedback.objective.name.lower()
+        return {"controller": c, "wheelie": asdict(self.wheelie), "timeout": asdict(self.timeout),
+                "torque_feedback": tf}  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "parameters") -> ControllerParams:
@@ -243,14 +342,18 @@ class ControllerParams:
         ``ValueError`` naming the file and key."""
         if not isinstance(data, dict):
             raise ValueError(f"{source}: must be a mapping of tables")
-        unknown = sorted(set(data) - {"controller", "wheelie", "timeout"})
+        unknown = sorted(set(data) - {"controller", "wheelie", "timeout", "torque_feedback"})
         if unknown:
-            raise ValueError(f"{source}: unknown table(s) {unknown}; known are controller, wheelie, timeout")
+            known = "controller, wheelie, timeout, torque_feedback"
+            raise ValueError(f"{source}: unknown table(s) {unknown}; known are {known}")
         try:
             c = _validate(cls, data.get("controller", {}), "controller", cls._SPEC)
             w = _validate(WheelieParams, data.get("wheelie", {}), "wheelie", WheelieParams._SPEC)
             t = _validate(TimeoutParams, data.get("timeout", {}), "timeout", TimeoutParams._SPEC)
-            return cls(**c, wheelie=WheelieParams(**w), timeout=TimeoutParams(**t))
+            tf_spec = TorqueFeedbackParams._SPEC
+            tf = _validate(TorqueFeedbackParams, data.get("torque_feedback", {}), "torque_feedback", tf_spec)
+            return cls(**c, wheelie=WheelieParams(**w), timeout=TimeoutParams(**t),
+                       torque_feedback=TorqueFeedbackParams(**tf))  # fmt: skip
         except ValueError as e:
             raise ValueError(f"{source}: {e}") from None
 

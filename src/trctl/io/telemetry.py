@@ -180,6 +180,9 @@ def _build_fields() -> tuple[FieldSpec, ...]:
         F("differential", "rad", "float64", "differential angle beta (§4; > 0 raises LF)", False),
         F("bogie_l", "rad", "float64", "left bogie angle rho1 (§4; > 0 raises LM)", False),
         F("bogie_r", "rad", "float64", "right bogie angle rho2 (§4; > 0 raises RM)", False),
+        F("f_trctl_variant", "", "int64", "rate law: 0 TRCTL, 1 torque feedback (Sec. 7.1)", False),
+        F("f_velocity_source", "", "int64", "contact-angle velocity: 0 flat ground, 1 measured", False),
+        F("f_torque_feedback_fail", "", "bool", "torque feedback off this cycle: a current unusable", False),
     ]  # fmt: skip
     ex += _per_wheel("steer", "rad", "float64", "measured steering angle (§4)", False)
     ex += _per_wheel("steer_cmd", "rad", "float64", "steering target", False)
@@ -187,6 +190,9 @@ def _build_fields() -> tuple[FieldSpec, ...]:
     ex += _per_wheel(
         "wheel_pos_cmd", "rad", "float64", "drive position target (POS mode; NaN in RATE)", False
     )
+    ex += _per_wheel("f_torque_desired", "N m", "float64", "torque feedback: desired drive torque", False)
+    ex += _per_wheel("f_torque_measured", "N m", "float64", "torque feedback: torque from current", False)
+    ex += _per_wheel("f_torque_correction", "rad/s", "float64", "torque feedback: rate correction", False)
     return (*t1, *ex)
 
 
