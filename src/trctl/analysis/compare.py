@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from ..sim.drive import DriveResult
 
 __all__ = [
+    "heading_error_deg",
     "GROUPS",
     "PAPER_FIG12",
     "Comparison",
@@ -123,7 +124,7 @@ def wheelie_counts(results) -> dict[str, float]:
             "mean_distance_m": float(np.mean(gaps)) if gaps else math.nan}  # fmt: skip
 
 
-def _yaw_err(results) -> float:
+def heading_error_deg(results) -> float:
     errs = [abs(st["heading_error"]) for r in results for st in r.steps if st["kind"] == "arc"]
     return math.degrees(float(np.mean(errs))) if errs else math.nan
 
@@ -155,7 +156,7 @@ def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
         load_off=lo.mean(0).tolist(), load_on=ln.mean(0).tolist(),
         torque_off=to.mean(0).tolist(), torque_on=tn.mean(0).tolist(), groups=groups,
         slip_off=slip(off, R_w).tolist(), slip_on=slip(on, R_w).tolist(),
-        yaw_error_off_deg=_yaw_err(off), yaw_error_on_deg=_yaw_err(on),
+        yaw_error_off_deg=heading_error_deg(off), yaw_error_on_deg=heading_error_deg(on),
         duration_off=dur_off, duration_on=dur_on, speed_ratio=dur_off / dur_on if dur_on else math.nan,
         wheelies_off=wheelie_counts(off), wheelies_on=wheelie_counts(on), timeouts=timeouts,
         telemetry_mbit_per_m_off=_mbit_per_m(off), telemetry_mbit_per_m_on=_mbit_per_m(on),

@@ -22,14 +22,37 @@ __all__ = ["compare"]
 @click.option(
     "--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False)
 )
-def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
-    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
+@click.option("--algorithms", default=None,
+              help="Comma-separated rate laws side by side instead of off vs on: planar, adaptive, "
+              "torque_feedback, torque_feedback_traction, each optionally +measured_velocity.")  # fmt: skip
+def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str,
+            algorithms: str | None) -> None:  # fmt: skip
+    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON. With
+    ``--algorithms`` the named rate laws side by side (same seeds), table and JSON."""
     from ..analysis.compare import format_table, plot_cdfs, run_comparison
     from ..io.strict_json import dumps
     from ..sim.scenarios import scenario_names
 
     if scenario not in scenario_names():
         raise click.ClickException(f"unknown scenario {scenario!r}; choose one of {scenario_names()}")
+    if algorithms is not None:
+        from ..analysis.algorithms import algorithm_options, format_algorithms, run_algorithms
+
+        names = [a.strip() for a in algorithms.split(",") if a.strip()]
+        try:
+            for a in names:
+                algorithm_options(a)
+        except ValueError as e:
+            raise click.ClickException(str(e)) from None
+        res = run_algorithms(scenario, names, runs, plant=plant, length_scale=length_scale)
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        click.echo(format_algorithms(res))
+        (out / "algorithms.json").write_text(
+            dumps({"scenario": scenario, "runs": runs, "results": res}, indent=1)
+        )
+        click.echo(f"wrote {out / 'algorithms.json'}")
+        return
     c, off, on = run_comparison(scenario, runs, plant, length_scale)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -32,12 +32,14 @@ import numpy as np
 
 from .. import planar_rates
 from ..control.controller import Controller, ControllerOutput, ControllerSample, DriveStep
-from ..control.params import ControllerParams
+from ..control.params import ControllerParams, Variant
 from ..control.sequence import Arc, TurnInPlace, Waypoint, waypoint_leg
 from ..io import telemetry as tl
 from .faults import Fault, SensorFaults
 from .mujoco import RAW, Plant
 from .mujoco.frames import heading_from_qroot
+from .mujoco.raw import decode_raw
+from .vo import VOEmulation, VOSource
 
 __all__ = [
     "Arc",
@@ -83,7 +85,10 @@ class DriveOptions:
     angles as Curiosity does; ``params``: full controller parameters (``trctl`` and ``wheelie`` still
     set ``trctl_enabled`` and ``wheelie.enabled``); ``faults``: injected faults (``trctl.sim.faults``),
     timed from the start of the drive, their noise drawn from ``fault_seed``; a jammed wheel
-    (``wheel_stall``) stays jammed to the end of the drive."""
+    (``wheel_stall``) stays jammed to the end of the drive; ``vo``: emulated visual odometry
+    (``trctl.sim.vo``) handed to the controller as velocity fixes (used with ``velocity_source =
+    "measured"``). With ``variant = "torque_feedback"`` the controller's rover model (mass, gravity,
+    motor constants) is the plant's own (``plant_torque_model``)."""
 
     trctl: bool = True
     wheelie: bool = True
@@ -97,6 +102,7 @@ class DriveOptions:
     params: ControllerParams | None = None
     faults: tuple[Fault, ...] = ()
     fault_seed: int = 0
+    vo: VOEmulation | None = None
 
     def controller_params(self) -> ControllerParams:
         p = self.params or ControllerParams()
@@ -183,7 +189,7 @@ class _Loop:
             n_samp = self.n_ctrl // max(1, round(self.n_ctrl / n_samp))
         self.n_samp = n_samp
         self.per_cycle = self.n_ctrl // n_samp
-        self.ctrl = Controller(plant.geom, o.controller_params())
+        self.ctrl = Controller(plant.geom, plant_torque_model(o.controller_params(), plant))
         self.records: list[Mapping[str, Any]] = []
         self.inputs: list[ControllerSample] = []
         self.driving: list[bool] = []
@@ -191,6 +197,7 @@ class _Loop:
         self.last = plant.read()  # the latest raw row (the state the next cycle senses)
         self.faults = SensorFaults(o.faults, t0=plant.time, seed=o.fault_seed) if o.faults else None
         self.out: ControllerOutput | None = None  # the command in force (held when a sample is lost)
+        self.vo = VOSource(o.vo, plant.time) if o.vo is not None else None
 
     def cycle(self, step: DriveStep | None, psi: np.ndarray | None = None):
         """One control cycle; ``psi`` overrides the steering targets (steering phase)."""
@@ -203,6 +210,12 @@ class _Loop:
             rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
             current=tuple(s.drive_current), step=step,
         )  # fmt: skip
+        if self.vo is not None:
+            if self.vo.due(s.t):
+                self.vo.capture(s.t, decode_raw(self.last[None, :], p.cfg)["velocity"][0])
+            fix = self.vo.deliver(s.t)
+            if fix is not None:
+                sample = replace(sample, velocity_fix=fix)
         seen = [sample]
         if self.faults is not None:
             for w, jammed in enumerate(self.faults.wheel_stalled(s.t)):
@@ -231,12 +244,28 @@ class _Loop:
         the commanded odometry carried on."""
         odo = self.ctrl.odometry
         self.o = o
-        self.ctrl = Controller(self.plant.geom, o.controller_params())
+        self.ctrl = Controller(self.plant.geom, plant_torque_model(o.controller_params(), self.plant))
         self.ctrl.odometry = odo
 
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
         return heading_from_qroot(self.last[RAW.qroot])
+
+
+def plant_torque_model(params: ControllerParams, plant: Plant) -> ControllerParams:
+    """``params`` with the torque-feedback rover model (mass, gravity, motor constants) taken from
+    ``plant``, as a rover team would set its own; unchanged unless the variant is torque feedback.
+
+    Parameters: ``params`` — the controller's parameters; ``plant`` — the physics plant driven.
+    """
+    if params.variant != Variant.TORQUE_FEEDBACK:
+        return params
+    c = plant.cfg
+    tf = replace(
+        params.torque_feedback, mass=c.mass, gravity=c.gravity,
+        torque_per_amp=c.motor_kt * c.gear_ratio * c.gear_efficiency, no_load_current=c.no_load_current,
+    )  # fmt: skip
+    return replace(params, torque_feedback=tf)
 
 
 def run_drive(
