@@ -298,7 +298,12 @@ def plan_sequence(
         warns.extend(w)
     if not steps:
         warns.append(PlanWarning(None, "no drive step"))
-    return Plan(seq.name, g.name, inp, tuple(steps), tuple(warns), _totals(steps))
+    totals = _totals(steps)
+    if inp.measured is not None:  # the traverse rate the logs show, applied to this drive's length
+        rate = inp.measured.traverse_rate
+        ok = math.isfinite(rate) and rate > 0
+        totals["duration_at_measured_rate_s"] = totals["length_m"] / rate if ok else None  # type: ignore[operator]
+    return Plan(seq.name, g.name, inp, tuple(steps), tuple(warns), totals)
 
 
 def _plan_leg(
