@@ -439,3 +439,17 @@ def test_mode_commands_reach_the_physics_controller():
     assert np.all(np.diff(od) >= 0) and od[-1] == pytest.approx(0.3, abs=0.02)  # odometry carried on
     base = run_drive(p, [Modes(trctl=True), Arc(0.15)], replace(DriveOptions(), trctl=False))
     assert base.steps[0]["trctl"] is False  # --no-trctl keeps it off whatever the sequence says
+
+
+def test_verbs_take_a_packaged_sequence_by_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = CliRunner().invoke(main, ["plan", "waypoint-4-1.5", "--json", "-"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["sequence"] == "waypoint-4-1.5"
+    (tmp_path / "waypoint-4-1.5").write_text("[[step]]\nkind = 'turn'\ndelta_heading = 0.5\n")
+    r = CliRunner().invoke(main, ["plan", "waypoint-4-1.5", "--json", "-"])  # a file of that name wins
+    assert [s["kind"] for s in json.loads(r.stdout)["steps"]] == ["turn"]
+    r = CliRunner().invoke(main, ["plan", "nosuch"])
+    assert r.exit_code == 1 and "nor a packaged sequence" in r.stderr
+    rows = json.loads(CliRunner().invoke(main, ["scenarios", "--json"]).stdout)
+    assert {row["sequence"] for row in rows} <= set(packaged_names())

@@ -115,12 +115,12 @@ def _drive_plan(plan_file: str, terrain_name: str, terrain_file: str | None, whe
                 spacing: float, out: str) -> None:  # fmt: skip
     """``kinematic --plan``: the sequence driven by the controller; telemetry to ``out``."""
     from .. import terrain as T
-    from ..control.sequence import DriveSequence
+    from ..control.sequence import load_sequence
     from ..io.telemetry import mean_speed_ratio
     from ..sim.kinematic_drive import drive_sequence
 
     try:
-        seq = DriveSequence.load(plan_file)
+        seq = load_sequence(plan_file)
         g = seq.geometry_model()
         kw = {} if wheel is None else {"wheel": wheel}
         t = T.load(terrain_file) if terrain_file else T.make(terrain_name, geom=g, **kw)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -14,8 +13,8 @@ __all__ = ["plan"]
 STRICT_EXIT = 3
 
 
-@click.command("plan")
-@click.argument("sequence_file", type=click.Path(dir_okay=False))
+@click.command("plan", short_help="Plan a drive sequence and check it as RP-check did.")
+@click.argument("sequence_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("--speed-ratio", type=float, default=None,
               help="Expected TRCTL speed ratio in (0, 1] [default: 0.85, paper Sec. 4.2].")  # fmt: skip
 @click.option("--from", "from_logs", multiple=True, type=click.Path(exists=False),
@@ -32,14 +31,16 @@ def plan(sequence_file: str, speed_ratio: float | None, from_logs: tuple[str, ..
          mbit: tuple[float, float] | None, json_out: str | None, strict: bool) -> None:  # fmt: skip
     """Plan a drive sequence: per step and in total the length, planar and predicted TRCTL durations,
     VO stop time, the controller's drive-step timeout and the telemetry volume; RP-check warnings on
-    stderr (one line each, with the step number)."""
+    stderr (one line each, with the step number). FILE is a drive-sequence TOML file or the name of a
+    packaged one (``trctl scenarios`` lists the scenarios' sequences)."""
     from ..analysis.plan import PAPER_MBIT_PER_M, PlanInputs, measure_logs, plan_sequence
-    from ..control.sequence import DriveSequence
+    from ..control.sequence import load_sequence
+    from ..io.strict_json import dumps
 
     if speed_ratio is not None and from_logs:
         raise click.UsageError("give --speed-ratio or --from, not both")
     try:
-        seq = DriveSequence.load(sequence_file)
+        seq = load_sequence(sequence_file)
         if from_logs:
             inputs = PlanInputs.from_logs(measure_logs(from_logs), timeout_margin)
         else:
@@ -58,7 +59,7 @@ def plan(sequence_file: str, speed_ratio: float | None, from_logs: tuple[str, ..
     for w in p.warnings:
         click.echo(w.line(), err=True)
     if json_out:
-        text = json.dumps(p.to_dict(), indent=1, allow_nan=False)
+        text = dumps(p.to_dict(), indent=1)
         if json_out == "-":
             click.echo(text)
         else:

@@ -63,12 +63,12 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     try:
         if plan_file is not None:
             from .. import terrain as T
-            from ..control.sequence import DriveSequence
+            from ..control.sequence import load_sequence
             from ..sim.drive import DriveOptions
             from ..sim.scenarios import Scenario
             from ..sim.sequences import primitives
 
-            seq = DriveSequence.load(plan_file)
+            seq = load_sequence(plan_file)
             g = seq.geometry_model()
             if scenario is not None:
                 sc = get(scenario)

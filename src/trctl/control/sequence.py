@@ -76,6 +76,7 @@ __all__ = [
     "effective_waypoint",
     "end_pose",
     "expand",
+    "load_sequence",
     "packaged",
     "packaged_names",
     "vo_pieces",
@@ -410,6 +411,20 @@ def packaged_names() -> list[str]:
     """Names of the sequences shipped with trctl (``trctl/data/sequences/*.toml``)."""
     d = resources.files("trctl").joinpath("data", "sequences")
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+
+
+def load_sequence(file_or_name: str | Path) -> DriveSequence:
+    """A sequence file, or when no such file exists a packaged sequence of that name (``straight-3m``):
+    what the verbs' ``--plan`` and ``trctl plan`` accept."""
+    p = Path(file_or_name)
+    if not p.exists() and str(file_or_name) in packaged_names():
+        return packaged(str(file_or_name))
+    try:
+        return DriveSequence.load(p)
+    except SequenceError as e:
+        if not p.exists():
+            raise SequenceError(f"{e} (nor a packaged sequence: {', '.join(packaged_names())})") from None
+        raise
 
 
 def packaged(name: str) -> DriveSequence:
