@@ -126,7 +126,7 @@ def test_packaged_sequences_round_trip(name):
 _finite = st.floats(-10.0, 10.0, allow_nan=False).filter(lambda v: v != 0.0)
 _cmd = st.one_of(
     st.builds(Arc, _finite, st.floats(-1.0, 1.0)),
-    st.builds(TurnInPlace, _finite),
+    st.builds(TurnInPlace, st.floats(-6.0, 6.0).filter(lambda v: v != 0.0)),
     st.builds(
         Waypoint,
         _finite,
@@ -144,9 +144,16 @@ _cmd = st.one_of(
 
 
 @given(st.lists(_cmd, min_size=1, max_size=12), st.booleans(), st.booleans(), st.text(max_size=20))
-def test_any_sequence_round_trips(steps, trctl, wheelie, name):
+def test_any_sequence_round_trips_and_plans_to_strict_json(steps, trctl, wheelie, name):
+    from trctl.io.strict_json import dumps
+
     s = DriveSequence(tuple(steps), name=name, trctl=trctl, wheelie=wheelie)
     assert DriveSequence.loads(s.dumps()) == s
+    p = plan_sequence(s)
+    json.loads(dumps(p.to_dict()))
+    for sp in p.steps:  # every figure finite where defined, never a silent NaN
+        assert math.isfinite(sp.planar_duration) or sp.rejected
+        assert sp.timeout is None or (math.isfinite(sp.timeout) and sp.timeout > sp.planar_duration)
 
 
 def test_scenarios_drive_their_sequence_files():
@@ -180,6 +187,11 @@ BAD = [
     ('[sequence]\nname = "x"\nspeed = 1\n[[step]]\nkind = "turn"\ndelta_heading = 1.0\n', "unknown field"),
     ("step = 3\n", "array of tables"),
     ('[[step]]\nkind = "arc"\nlength = nan\n', "finite number"),
+    ('[[step]]\nkind = "arc"\nlength = 1e6\n', "step 1 (arc): length: must lie in"),
+    ('[[step]]\nkind = "turn"\ndelta_heading_deg = 1000\n', "step 1 (turn): delta_heading_deg"),
+    ('[[step]]\nkind = "waypoint"\nx = 1.0\ny = 1.0\nmax_steps = 1000000000\n', "max_steps"),
+    ('[[step]]\nkind = "waypoint"\nx = 1.0\ny = 1.0\nmax_turn_deg = 0\n', "max_turn_deg"),
+    ('[[step]]\nkind = "vo"\nstep_length = 1.0\nstop_time = -1\n', "step 1 (vo): stop_time"),
 ]
 
 

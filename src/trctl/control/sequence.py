@@ -267,6 +267,12 @@ class DriveSequence:
 
 # ---------------------------------------------------------------------------------------------- parsing
 _KINDS = ("arc", "turn", "waypoint", "trctl", "wheelie", "vo")
+#: Plausibility bounds of a file's values (a drive step of a rover, not a typo): m, rad, s, count.
+MAX_LENGTH = 1000.0
+MAX_TURN = 2.0 * math.pi
+MAX_DISTANCE = 1.0e5
+MAX_STOP = 86400.0
+MAX_WAYPOINT_ARCS = 10000
 
 
 class _Reader:
@@ -300,23 +306,26 @@ class _Reader:
             raise self.fail(key, f"must lie in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}")
         return v
 
-    def angle(self, key: str, default: float | None = None, **kw: Any) -> float:
-        """``key`` in radians or ``key_deg`` in degrees (exactly one), converted to radians."""
+    def angle(self, key: str, default: float | None = None, *, hi: float = MAX_TURN,
+              positive: bool = False) -> float:  # fmt: skip
+        """``key`` in radians or ``key_deg`` in degrees (exactly one), converted to radians; within
+        [-hi, hi] rad, or (0, hi] when ``positive``."""
         deg = f"{key}_deg"
         if self.has(key) and self.has(deg):
             raise self.fail(key, f"give {key} (rad) or {deg} (deg), not both")
         if self.has(deg):
-            return math.radians(self.number(deg, **kw))
+            h = math.degrees(hi)
+            return math.radians(self.number(deg, lo=0.0 if positive else -h, lo_open=positive, hi=h))
         if default is None and not self.has(key):
             raise self.fail(key, f"missing (a number: {key} in rad or {deg} in deg)")
-        return self.number(key, default, **kw)
+        return self.number(key, default, lo=0.0 if positive else -hi, lo_open=positive, hi=hi)
 
-    def integer(self, key: str, default: int, lo: int) -> int:
+    def integer(self, key: str, default: int, lo: int, hi: int) -> int:
         v = self.get(key)
         if v is None:
             return default
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise self.fail(key, f"must be an integer >= {lo}, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise self.fail(key, f"must be an integer in [{lo}, {hi}], got {v!r}")
         return v
 
     def boolean(self, key: str, default: bool | None = None) -> bool:
@@ -356,9 +365,8 @@ def _parse_step(source: str, n: int, t: dict[str, Any]) -> Command:
     r = _Reader(source, f"step {n} ({kind})", t)
     r.used.add("kind")
     cmd: Command
-    pi = math.pi
     if kind == "arc":
-        length = r.number("length", lo=0.0, lo_open=True)
+        length = r.number("length", lo=0.0, lo_open=True, hi=MAX_LENGTH)
         dh = r.angle("delta_heading", 0.0)
         direction = r.string("direction", "forward")
         if direction not in ("forward", "backward"):
@@ -372,14 +380,18 @@ def _parse_step(source: str, n: int, t: dict[str, Any]) -> Command:
     elif kind == "waypoint":
         d = Waypoint(0.0, 0.0)
         cmd = Waypoint(
-            r.number("x"), r.number("y"), r.number("step", d.step, lo=0.0, lo_open=True),
-            r.angle("max_turn", d.max_turn, lo=0.0, lo_open=True, hi=180.0 if r.has("max_turn_deg") else pi),
-            r.number("tolerance", d.tolerance, lo=0.0, lo_open=True), r.integer("max_steps", d.max_steps, 1),
+            r.number("x", lo=-MAX_DISTANCE, hi=MAX_DISTANCE),
+            r.number("y", lo=-MAX_DISTANCE, hi=MAX_DISTANCE),
+            r.number("step", d.step, lo=0.0, lo_open=True, hi=MAX_LENGTH),
+            r.angle("max_turn", d.max_turn, hi=math.pi, positive=True),
+            r.number("tolerance", d.tolerance, lo=0.0, lo_open=True, hi=MAX_LENGTH),
+            r.integer("max_steps", d.max_steps, 1, MAX_WAYPOINT_ARCS),
         )  # fmt: skip
     elif kind == "vo":
         on = r.boolean("enabled", True)
         if on:
-            cmd = SetVO(True, r.number("step_length", lo=0.0, lo_open=True), r.number("stop_time", lo=0.0))
+            cmd = SetVO(True, r.number("step_length", lo=0.0, lo_open=True, hi=MAX_LENGTH),
+                        r.number("stop_time", lo=0.0, hi=MAX_STOP))  # fmt: skip
         else:
             cmd = SetVO(False)
     else:
