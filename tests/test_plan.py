@@ -465,3 +465,14 @@ def test_verbs_take_a_packaged_sequence_by_name(tmp_path, monkeypatch):
     assert r.exit_code == 1 and "nor a packaged sequence" in r.stderr
     rows = json.loads(CliRunner().invoke(main, ["scenarios", "--json"]).stdout)
     assert {row["sequence"] for row in rows} <= set(packaged_names())
+
+
+def test_simulate_plan_bad_inputs_are_one_line(tmp_path):
+    pytest.importorskip("mujoco")
+    f = tmp_path / "osr.toml"
+    seq_of(Arc(0.2), rover="osr").save(f)
+    for args in (["--plan", str(f)], ["--plan", str(tmp_path / "none.toml")], ["--terrain", "flat"]):
+        r = CliRunner().invoke(main, ["simulate", *args, "--out", str(tmp_path / "x.parquet")])
+        assert r.exit_code in (1, 2) and "Traceback" not in r.output, (args, r.output)
+        assert len([ln for ln in r.stderr.splitlines() if ln.startswith("Error")]) == 1, r.stderr
+    assert not (tmp_path / "x.parquet").exists()

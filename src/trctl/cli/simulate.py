@@ -86,8 +86,11 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
             sc = get(scenario)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
-    r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                        length_scale=length_scale, **kw)  # fmt: skip
+    try:
+        r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
+                            length_scale=length_scale, **kw)  # fmt: skip
+    except ValueError as e:  # a rover or terrain the physics testbed cannot build
+        raise click.ClickException(str(e)) from None
     out = Path(out_path)
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
                "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "plan": plan_file,
