@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.geometry import PRESETS, RoverGeometry
-from .controller import DriveStep
+from . import DriveStep  # the package's public name (wherever the controller layer keeps it)
 from .params import ControllerParams
 
 __all__ = [
