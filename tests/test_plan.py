@@ -476,3 +476,25 @@ def test_simulate_plan_bad_inputs_are_one_line(tmp_path):
         assert r.exit_code in (1, 2) and "Traceback" not in r.output, (args, r.output)
         assert len([ln for ln in r.stderr.splitlines() if ln.startswith("Error")]) == 1, r.stderr
     assert not (tmp_path / "x.parquet").exists()
+
+
+def test_a_params_file_moves_the_thresholds_and_timeouts(tmp_path):
+    d = tmp_path / "sub"
+    d.mkdir()
+    ControllerParams.from_dict({"controller": {"min_arc_length": 0.5}, "timeout": {"margin": 2.0}}).save(
+        d / "p.toml"
+    )
+    f = d / "s.toml"
+    seq_of(Arc(0.3), Arc(1.0), params="p.toml").save(f)
+    s = DriveSequence.load(f)
+    p = plan_sequence(s)
+    assert [w.line() for w in p.warnings] == [
+        "rp-check: step 1: TRCTL will not run (arc shorter than 0.5 m): planar rates"
+    ]
+    assert p.steps[1].timeout == pytest.approx(2.0 * 25.0 / 0.9 + 2.0)
+    g = seq_of(Arc(1.0), params="p.toml")  # relative to the file's folder, not the working directory
+    with pytest.raises(ValueError, match="no such parameter file"):
+        plan_sequence(g)
+    forced = ControllerParams.from_dict({"controller": {"algorithm": "planar"}})
+    w = [x.line() for x in plan_sequence(seq_of(Arc(1.0)), params=forced).warnings]
+    assert w == ["rp-check: step 1: TRCTL will not run (algorithm planar): planar rates"]
