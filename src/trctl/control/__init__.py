@@ -3,8 +3,9 @@
 Public names used by the layers above (``trctl.analysis``, ``trctl.sim``) are re-exported here.
 """
 
-from .controller import Controller, ControllerOutput, ControllerSample, DriveStep, planar_reason, step_timeout
+from .controller import Controller, ControllerOutput, ControllerSample
 from .params import ControllerParams
+from .step import DriveStep, planar_reason, step_timeout
 
 __all__ = [
     "Controller",
