@@ -498,3 +498,22 @@ def test_a_params_file_moves_the_thresholds_and_timeouts(tmp_path):
     forced = ControllerParams.from_dict({"controller": {"algorithm": "planar"}})
     w = [x.line() for x in plan_sequence(seq_of(Arc(1.0)), params=forced).warnings]
     assert w == ["rp-check: step 1: TRCTL will not run (algorithm planar): planar rates"]
+
+
+def test_kinematic_verb_drives_a_plan_and_outputs_are_safe(tmp_path):
+    from trctl.io.logs import read_table
+
+    f = tmp_path / "s.toml"
+    seq_of(Arc(0.3), TurnInPlace(0.2)).save(f)
+    out = tmp_path / "k.parquet"
+    r = CliRunner().invoke(main, ["kinematic", "--plan", str(f), "--terrain", "flat", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "step     1 arc" in r.stdout and "step     2 turn_in_place" in r.stdout
+    cols = read_table(out).columns
+    assert cols["f_trctl_active"].any() and set(np.unique(cols["step_id"])) >= {0, 1}
+    for verb in (["kinematic", "--plan", str(f), "--out", str(tmp_path / "no" / "k.parquet")],
+                 ["plan", str(f), "--json", str(tmp_path / "no" / "p.json")]):  # fmt: skip
+        r = CliRunner().invoke(main, verb)
+        errors = [ln for ln in r.stderr.splitlines() if ln.startswith("Error: ")]
+        assert r.exit_code == 1 and len(errors) == 1 and "cannot write" in errors[0], r.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["k.parquet", "s.toml"]  # no temporary left

@@ -130,6 +130,8 @@ def _drive_plan(plan_file: str, terrain_name: str, terrain_file: str | None, whe
         r.save(out)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
+    except OSError as e:
+        raise click.ClickException(f"{out}: cannot write ({e.strerror or e})") from None
     for st in r.steps:
         click.echo(
             f"step {st['step']:>5} {st['kind']:<13} {st['length']:7.3f} m "

@@ -34,7 +34,7 @@ def plan(sequence_file: str, speed_ratio: float | None, from_logs: tuple[str, ..
     stderr (one line each, with the step number). FILE is a drive-sequence TOML file or the name of a
     packaged one (``trctl scenarios`` lists the scenarios' sequences)."""
     from ..analysis.plan import PAPER_MBIT_PER_M, PlanInputs, measure_logs, plan_sequence
-    from ..control.sequence import load_sequence
+    from ..control.sequence import load_sequence, write_text_atomic
     from ..io.strict_json import dumps
 
     if speed_ratio is not None and from_logs:
@@ -63,7 +63,10 @@ def plan(sequence_file: str, speed_ratio: float | None, from_logs: tuple[str, ..
         if json_out == "-":
             click.echo(text)
         else:
-            Path(json_out).write_text(text + "\n")
+            try:
+                write_text_atomic(Path(json_out), text + "\n")
+            except OSError as e:
+                raise click.ClickException(f"{json_out}: cannot write ({e.strerror or e})") from None
             click.echo(f"wrote {json_out}")
     if strict and p.warnings:
         click.echo(f"Error: {len(p.warnings)} RP-check warning(s) (--strict)", err=True)

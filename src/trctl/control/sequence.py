@@ -82,6 +82,7 @@ __all__ = [
     "vo_pieces",
     "waypoint_leg",
     "wrap_angle",
+    "write_text_atomic",
 ]
 
 
@@ -244,7 +245,8 @@ class DriveSequence:
         return tomli_w.dumps(self.to_dict())
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.dumps(), encoding="utf-8")
+        """Write the TOML file atomically (a temporary file beside it, renamed over it when complete)."""
+        write_text_atomic(Path(path), self.dumps())
 
     # ------------------------------------------------------------------ what it names
     def geometry_model(self) -> RoverGeometry:
@@ -263,6 +265,25 @@ class DriveSequence:
         else:
             base = ControllerParams()
         return replace(base, trctl_enabled=self.trctl, wheelie=replace(base.wheelie, enabled=self.wheelie))
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """``text`` to ``path`` through a temporary file beside it: a crash never leaves half a file."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 # ---------------------------------------------------------------------------------------------- parsing
