@@ -400,8 +400,16 @@ def test_from_logs_measures_the_kinematic_run(tmp_path):
     s = packaged("straight-3m")
     r = _kin(s, "dome")
     f = r.save(tmp_path / "k.parquet")
-    m = measure_logs([tmp_path])
+    from trctl.io.logs import write_table
+
+    write_table(tmp_path / "k.sensors.parquet", {"time": np.arange(3.0)}, topic="sensors")
+    m = measure_logs([tmp_path])  # the folder's other table is passed over, a named one is an error
     assert m.files == 1 and m.logs == {"trctl": 1, "planar": 0}
+    with pytest.raises(ValueError, match="not a trctl drive log"):
+        measure_logs([f, tmp_path / "k.sensors.parquet"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no log files"):
+        measure_logs([tmp_path / "empty"])
     assert m.speed_ratio == pytest.approx(mean_speed_ratio(r.telemetry)) and m.speed_ratio < 1.0
     dur = sum(x["duration"] for x in r.steps)
     assert m.traverse_rate == pytest.approx(3.0 / dur, rel=0.01)

@@ -384,40 +384,47 @@ def _totals(steps: Sequence[StepPlan]) -> dict[str, float | None]:
 
 
 # ---------------------------------------------------------------------------------------------- logs
-def _log_files(paths: Iterable[str | Path]) -> list[Path]:
+def _log_files(paths: Iterable[str | Path]) -> list[tuple[Path, bool]]:
+    """The files to read, each with whether it was named (else found in a named folder)."""
     from ..io.logs import FORMATS
 
-    out: list[Path] = []
+    out: list[tuple[Path, bool]] = []
     for p in map(Path, paths):
         if p.is_dir():
-            out += sorted(f for f in p.iterdir() if f.suffix.lower() in FORMATS and f.is_file())
+            out += [(f, False) for f in sorted(p.iterdir()) if f.suffix.lower() in FORMATS and f.is_file()]
         else:
-            out.append(p)
+            out.append((p, True))
     return out
 
 
 def measure_logs(paths: Iterable[str | Path]) -> LogMeasure:
     """Speed ratio, traverse rate and per-mode Mbit/m over drive logs (trctl telemetry files, or
     folders of them), as the downlink tools of Sec. 4.2 did over recent drives (``LogMeasure``).
-    Raises ``ValueError`` (``trctl.logs.LogError``) with one line for a file that cannot be read or
-    is not a drive log."""
+    Raises ``ValueError`` (``trctl.logs.LogError``) with one line for a file that cannot be read, a
+    named file that is not a drive log, or no drive log at all; other tables in a folder (the sensor
+    logs ``trctl simulate`` writes beside its telemetry) are passed over."""
     from ..io import telemetry as tl
     from ..io.logs import LogError, compressed_size, read_table
 
     files = _log_files(paths)
     if not files:
-        raise LogError("logs: no log files given")
+        raise LogError("logs: no log files given (folders are searched for .parquet, .csv, .mcap)")
     need = ("time", "odometry", *tl.wheel_fields("f_wheel_rate_ack"))
     sr_sum, sr_n = 0.0, 0
     dist_total = drive_time = 0.0
     bits = dict.fromkeys(MODES, 0.0)
     dist = dict.fromkeys(MODES, 0.0)
     logs = dict.fromkeys(MODES, 0)
-    for f in files:
-        cols = read_table(f).columns
+    used = 0
+    for f, named in files:
+        table = read_table(f)
+        cols = table.columns
         missing = [k for k in need if k not in cols]
         if missing:
+            if not named:  # a folder also holds other tables (the sensor logs beside simulate's output)
+                continue
             raise LogError(f"{f}: not a trctl drive log (no {', '.join(missing[:3])}...)")
+        used += 1
         try:
             m, n = tl.mean_speed_ratio(cols, return_count=True)
         except KeyError as e:
@@ -442,9 +449,11 @@ def measure_logs(paths: Iterable[str | Path]) -> LogMeasure:
         bits[mode] += compressed_size(own) * 8e-6
         dist[mode] += d
         logs[mode] += 1
+    if not used:
+        raise LogError("logs: no trctl drive log among the files given")
     mbit = {k: bits[k] / dist[k] for k in MODES if logs[k] and dist[k] > 0}
     return LogMeasure(
-        files=len(files), speed_ratio=sr_sum / sr_n if sr_n else math.nan, speed_ratio_samples=sr_n,
+        files=used, speed_ratio=sr_sum / sr_n if sr_n else math.nan, speed_ratio_samples=sr_n,
         traverse_rate=dist_total / drive_time if drive_time > 0 else math.nan, distance=dist_total,
         driving_time=drive_time, mbit_per_m=mbit, logs=logs,
     )  # fmt: skip
