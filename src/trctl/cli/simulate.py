@@ -63,12 +63,12 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     try:
         if plan_file is not None:
             from .. import terrain as T
-            from ..control.sequence import DriveSequence
+            from ..control.sequence import load_sequence
             from ..sim.drive import DriveOptions
             from ..sim.scenarios import Scenario
             from ..sim.sequences import primitives
 
-            seq = DriveSequence.load(plan_file)
+            seq = load_sequence(plan_file)
             g = seq.geometry_model()
             if scenario is not None:
                 sc = get(scenario)
@@ -86,8 +86,11 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
             sc = get(scenario)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
-    r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                        length_scale=length_scale, **kw)  # fmt: skip
+    try:
+        r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
+                            length_scale=length_scale, **kw)  # fmt: skip
+    except ValueError as e:  # a rover or terrain the physics testbed cannot build
+        raise click.ClickException(str(e)) from None
     out = Path(out_path)
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
                "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "plan": plan_file,

@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.geometry import PRESETS, RoverGeometry
-from .controller import DriveStep
+from . import DriveStep  # the package's public name (wherever the controller layer keeps it)
 from .params import ControllerParams
 
 __all__ = [
@@ -76,11 +76,13 @@ __all__ = [
     "effective_waypoint",
     "end_pose",
     "expand",
+    "load_sequence",
     "packaged",
     "packaged_names",
     "vo_pieces",
     "waypoint_leg",
     "wrap_angle",
+    "write_text_atomic",
 ]
 
 
@@ -243,7 +245,8 @@ class DriveSequence:
         return tomli_w.dumps(self.to_dict())
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.dumps(), encoding="utf-8")
+        """Write the TOML file atomically (a temporary file beside it, renamed over it when complete)."""
+        write_text_atomic(Path(path), self.dumps())
 
     # ------------------------------------------------------------------ what it names
     def geometry_model(self) -> RoverGeometry:
@@ -264,8 +267,33 @@ class DriveSequence:
         return replace(base, trctl_enabled=self.trctl, wheelie=replace(base.wheelie, enabled=self.wheelie))
 
 
+def write_text_atomic(path: Path, text: str) -> None:
+    """``text`` to ``path`` through a temporary file beside it: a crash never leaves half a file."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
 # ---------------------------------------------------------------------------------------------- parsing
 _KINDS = ("arc", "turn", "waypoint", "trctl", "wheelie", "vo")
+#: Plausibility bounds of a file's values (a drive step of a rover, not a typo): m, rad, s, count.
+MAX_LENGTH = 1000.0
+MAX_TURN = 2.0 * math.pi
+MAX_DISTANCE = 1.0e5
+MAX_STOP = 86400.0
+MAX_WAYPOINT_ARCS = 10000
 
 
 class _Reader:
@@ -299,23 +327,26 @@ class _Reader:
             raise self.fail(key, f"must lie in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}")
         return v
 
-    def angle(self, key: str, default: float | None = None, **kw: Any) -> float:
-        """``key`` in radians or ``key_deg`` in degrees (exactly one), converted to radians."""
+    def angle(self, key: str, default: float | None = None, *, hi: float = MAX_TURN,
+              positive: bool = False) -> float:  # fmt: skip
+        """``key`` in radians or ``key_deg`` in degrees (exactly one), converted to radians; within
+        [-hi, hi] rad, or (0, hi] when ``positive``."""
         deg = f"{key}_deg"
         if self.has(key) and self.has(deg):
             raise self.fail(key, f"give {key} (rad) or {deg} (deg), not both")
         if self.has(deg):
-            return math.radians(self.number(deg, **kw))
+            h = math.degrees(hi)
+            return math.radians(self.number(deg, lo=0.0 if positive else -h, lo_open=positive, hi=h))
         if default is None and not self.has(key):
             raise self.fail(key, f"missing (a number: {key} in rad or {deg} in deg)")
-        return self.number(key, default, **kw)
+        return self.number(key, default, lo=0.0 if positive else -hi, lo_open=positive, hi=hi)
 
-    def integer(self, key: str, default: int, lo: int) -> int:
+    def integer(self, key: str, default: int, lo: int, hi: int) -> int:
         v = self.get(key)
         if v is None:
             return default
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise self.fail(key, f"must be an integer >= {lo}, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise self.fail(key, f"must be an integer in [{lo}, {hi}], got {v!r}")
         return v
 
     def boolean(self, key: str, default: bool | None = None) -> bool:
@@ -355,9 +386,8 @@ def _parse_step(source: str, n: int, t: dict[str, Any]) -> Command:
     r = _Reader(source, f"step {n} ({kind})", t)
     r.used.add("kind")
     cmd: Command
-    pi = math.pi
     if kind == "arc":
-        length = r.number("length", lo=0.0, lo_open=True)
+        length = r.number("length", lo=0.0, lo_open=True, hi=MAX_LENGTH)
         dh = r.angle("delta_heading", 0.0)
         direction = r.string("direction", "forward")
         if direction not in ("forward", "backward"):
@@ -371,14 +401,18 @@ def _parse_step(source: str, n: int, t: dict[str, Any]) -> Command:
     elif kind == "waypoint":
         d = Waypoint(0.0, 0.0)
         cmd = Waypoint(
-            r.number("x"), r.number("y"), r.number("step", d.step, lo=0.0, lo_open=True),
-            r.angle("max_turn", d.max_turn, lo=0.0, lo_open=True, hi=180.0 if r.has("max_turn_deg") else pi),
-            r.number("tolerance", d.tolerance, lo=0.0, lo_open=True), r.integer("max_steps", d.max_steps, 1),
+            r.number("x", lo=-MAX_DISTANCE, hi=MAX_DISTANCE),
+            r.number("y", lo=-MAX_DISTANCE, hi=MAX_DISTANCE),
+            r.number("step", d.step, lo=0.0, lo_open=True, hi=MAX_LENGTH),
+            r.angle("max_turn", d.max_turn, hi=math.pi, positive=True),
+            r.number("tolerance", d.tolerance, lo=0.0, lo_open=True, hi=MAX_LENGTH),
+            r.integer("max_steps", d.max_steps, 1, MAX_WAYPOINT_ARCS),
         )  # fmt: skip
     elif kind == "vo":
         on = r.boolean("enabled", True)
         if on:
-            cmd = SetVO(True, r.number("step_length", lo=0.0, lo_open=True), r.number("stop_time", lo=0.0))
+            cmd = SetVO(True, r.number("step_length", lo=0.0, lo_open=True, hi=MAX_LENGTH),
+                        r.number("stop_time", lo=0.0, hi=MAX_STOP))  # fmt: skip
         else:
             cmd = SetVO(False)
     else:
@@ -410,6 +444,20 @@ def packaged_names() -> list[str]:
     """Names of the sequences shipped with trctl (``trctl/data/sequences/*.toml``)."""
     d = resources.files("trctl").joinpath("data", "sequences")
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+
+
+def load_sequence(file_or_name: str | Path) -> DriveSequence:
+    """A sequence file, or when no such file exists a packaged sequence of that name (``straight-3m``):
+    what the verbs' ``--plan`` and ``trctl plan`` accept."""
+    p = Path(file_or_name)
+    if not p.exists() and str(file_or_name) in packaged_names():
+        return packaged(str(file_or_name))
+    try:
+        return DriveSequence.load(p)
+    except SequenceError as e:
+        if not p.exists():
+            raise SequenceError(f"{e} (nor a packaged sequence: {', '.join(packaged_names())})") from None
+        raise
 
 
 def packaged(name: str) -> DriveSequence:
