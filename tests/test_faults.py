@@ -136,3 +136,12 @@ def test_a_jammed_wheel_stays_jammed_and_the_drive_ends_finite():
     late = s["t"] > s["t"][0] + 2.0
     assert np.abs(s["wheel_rate"][late, 2]).max() < 0.02
     assert np.isfinite(s["rate_cmd"]).all()
+    # the measured wheel rates let the controller report the jam from the first driven cycle after it
+    tel = r.telemetry
+    t = np.asarray(tel["time"]) - tel["time"][0]
+    driving = np.asarray(tel["f_trctl_active"], dtype=bool)
+    flagged = np.asarray(tel["wheel_stalled_lm"], dtype=bool)
+    first = int(np.flatnonzero((t > 1.0) & driving)[1])  # one cycle for the command to meet the jam
+    assert flagged[first:][driving[first:]].all()
+    assert not flagged[t < 1.0].any()
+    assert not np.asarray(tel["wheel_stalled_rm"], dtype=bool).any()

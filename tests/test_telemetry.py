@@ -36,7 +36,7 @@ EXTRA_SCALARS = [
     "f_trctl_variant", "f_velocity_source", "f_torque_feedback_fail",
 ]  # fmt: skip
 EXTRA_WHEELS = ["steer", "steer_cmd", "current", "wheel_pos_cmd", "f_torque_desired", "f_torque_measured",
-                "f_torque_correction"]  # fmt: skip
+                "f_torque_correction", "wheel_stalled"]  # fmt: skip
 
 
 def _expand(prefixes):
@@ -69,6 +69,7 @@ def test_every_contract_field_is_declared_once_with_its_dtype():
         "wheel_lifted_rm",
         "wheel_lifted_rr",
         "f_torque_feedback_fail",
+        *_expand(["wheel_stalled"]),
     ]
     ints = ["f_trctl_algorithm", "f_trctl_control_mode", "f_trctl_telem_mode", "step_id"]
     ints += ["f_trctl_variant", "f_velocity_source"]

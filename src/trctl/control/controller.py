@@ -72,7 +72,7 @@ import numpy as np
 from ..core import frames
 from ..core.ackermann import check_steering, planar_rates
 from ..core.contact import contact_angles_for_velocity
-from ..core.geometry import RoverGeometry
+from ..core.geometry import WHEEL_NAMES, RoverGeometry
 from ..core.rates import wheel_rates
 from ..core.rotations import world_rates
 from ..core.sample import SampleResult, SampleSolver
@@ -118,7 +118,10 @@ class ControllerSample:
     - ``step``: the active drive primitive, ``None`` when not driving;
     - ``velocity_fix``: a measured body velocity that arrived this cycle (visual odometry),
       ``(t_capture, vx, vy, vz)`` in s and m/s, body axes (conventions §6), or ``None``; used with
-      ``velocity_source = "measured"`` (``trctl.control.velocity``).
+      ``velocity_source = "measured"`` (``trctl.control.velocity``);
+    - ``wheel_rate`` (6,): measured drive-wheel rates, rad/s (encoders), or ``None``: with them a wheel
+      commanded last cycle at over a tenth of the cap that turns at under half that command (or
+      backwards) is reported stalled (``wheel_stalled_*``, ``f_input_fault``); commands are unchanged.
     """
 
     time: float
@@ -134,6 +137,7 @@ class ControllerSample:
     current: Sequence[float] = (0.0,) * 6
     step: DriveStep | None = None
     velocity_fix: tuple[float, float, float, float] | None = None
+    wheel_rate: Sequence[float] | None = None
 
 
 @dataclass(slots=True)
@@ -219,6 +223,7 @@ class CycleRecord:
     torque_desired: Sequence[float] = _NAN6
     torque_measured: Sequence[float] = _NAN6
     torque_correction: Sequence[float] = _ZERO6
+    stalled: Sequence[bool] = _FALSE6
 
 
 #: Telemetry field -> the ``CycleRecord`` attribute (a scalar) that fills it.
@@ -250,7 +255,7 @@ RECORD_WHEELS: dict[str, str] = {
     "f_wheel_rate_ack": "ack_cm_s", "f_contact_fail": "contact_fail", "f_rate_fail": "rate_fail",
     "steer": "steer", "steer_cmd": "steer_cmd", "current": "current", "wheel_pos_cmd": "wheel_pos",
     "f_torque_desired": "torque_desired", "f_torque_measured": "torque_measured",
-    "f_torque_correction": "torque_correction",
+    "f_torque_correction": "torque_correction", "wheel_stalled": "stalled",
 }  # fmt: skip
 
 _SCALAR_KEYS = tuple(RECORD_SCALARS)
@@ -448,6 +453,7 @@ class Controller:
         self._dt_cycle = t - t_prev if (dt_ok and t_prev == t_prev) else 0.0
         if self._vel is not None:
             self._measured_velocity(s, t)
+        self._stall_check(s, cy)
         self._suspension_rates(s, cy, t, dt_ok, gap)
         self._integrate(self._clock_tick(t, dt_ok))
         driving = self._manage_step(s.step)
@@ -485,6 +491,22 @@ class Controller:
         if not (all(map(_isfinite, current)) and (roll + pitch + yaw) * 0.0 == 0.0):
             self._faults.append("non-finite current or attitude")
         return t
+
+    def _stall_check(self, s: ControllerSample, cy: CycleRecord) -> None:
+        """Wheels turning far slower than last cycle's command (measured ``wheel_rate`` only)."""
+        if s.wheel_rate is None:
+            cy.stalled = _FALSE6
+            return
+        w = _fseq(s.wheel_rate, 6)
+        prev, lo = self._td_prev, 0.1 * self.cap
+        # progress of each wheel along its own command; a servo that tracks keeps it near 1
+        cy.stalled = st = [
+            abs(prev[i]) > lo and _isfinite(w[i]) and w[i] * prev[i] < 0.5 * prev[i] * prev[i]
+            for i in range(6)
+        ]
+        if any(st):
+            names = ", ".join(n for n, x in zip(WHEEL_NAMES, st, strict=True) if x)
+            self._faults.append(f"drive wheel(s) {names} stalled")
 
     def _measured_velocity(self, s: ControllerSample, t: float) -> None:
         """Feed the gyro and any new velocity fix to the estimator (``velocity_source = measured``)."""

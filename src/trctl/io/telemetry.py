@@ -193,6 +193,9 @@ def _build_fields() -> tuple[FieldSpec, ...]:
     ex += _per_wheel("f_torque_desired", "N m", "float64", "torque feedback: desired drive torque", False)
     ex += _per_wheel("f_torque_measured", "N m", "float64", "torque feedback: torque from current", False)
     ex += _per_wheel("f_torque_correction", "rad/s", "float64", "torque feedback: rate correction", False)
+    ex += _per_wheel(
+        "wheel_stalled", "", "bool", "drive wheel stalled (measured rate far below command)", False
+    )
     return (*t1, *ex)
 
 

@@ -208,7 +208,7 @@ class _Loop:
             time=s.t, omega=tuple(s.omega), roll=s.roll, pitch=s.pitch, yaw=s.yaw, beta=s.beta,
             rho=tuple(s.rho), beta_dot=s.beta_dot if o.measured_rates else math.nan,
             rho_dot=tuple(s.rho_dot) if o.measured_rates else nan2, steer=tuple(s.psi),
-            current=tuple(s.drive_current), step=step,
+            current=tuple(s.drive_current), step=step, wheel_rate=tuple(s.wheel_rate),
         )  # fmt: skip
         if self.vo is not None:
             if self.vo.due(s.t):
