@@ -1,4 +1,5 @@
 """trctl geometry new/show/from-urdf/to-urdf: measured points, drawings and URDF both ways."""
+# ruff: noqa: E501  (the embedded URDF is written one element a line)
 
 from __future__ import annotations
 
@@ -17,8 +18,27 @@ from trctl.io.urdf import geometry_from_urdf, load_joint_map, urdf_joint_map, wr
 
 pytest.importorskip("yourdfpy")
 
-_FLOATS = ("l_fd", "kappa1", "l_db", "kappa2", "l_bm", "kappa3", "l_br", "kappa4", "R_w", "Y_of", "Y_om",
-           "Y_or", "X_od", "Z_od", "theta_dot_max", "steer_limit", "beta_limit", "rho_limit", "rate_limit")  # fmt: skip
+_FLOATS = (
+    "l_fd",
+    "kappa1",
+    "l_db",
+    "kappa2",
+    "l_bm",
+    "kappa3",
+    "l_br",
+    "kappa4",
+    "R_w",
+    "Y_of",
+    "Y_om",
+    "Y_or",
+    "X_od",
+    "Z_od",
+    "theta_dot_max",
+    "steer_limit",
+    "beta_limit",
+    "rho_limit",
+    "rate_limit",
+)
 
 
 def _max_diff(a: RoverGeometry, b: RoverGeometry) -> float:
@@ -83,8 +103,14 @@ def test_measured_points_of_every_preset_rebuild_it():
     for g in PRESETS.values():
         lp = linkage_points(g)
         w = lp.wheels
-        mp = MeasuredPoints((lp.differential[0], 0.0, lp.differential[1]), (lp.bogie[0], 0.0, lp.bogie[1]),
-                            tuple(w[0]), tuple(w[2]), tuple(w[4]), g.R_w)  # fmt: skip
+        mp = MeasuredPoints(
+            (lp.differential[0], 0.0, lp.differential[1]),
+            (lp.bogie[0], 0.0, lp.bogie[1]),
+            tuple(w[0]),
+            tuple(w[2]),
+            tuple(w[4]),
+            g.R_w,
+        )
         g2, _ = geometry_from_measured(
             mp, theta_dot_max=g.theta_dot_max, rate_limit=g.rate_limit, name=g.name
         )
@@ -199,18 +225,32 @@ def test_hand_written_urdf_with_another_joint_layout(tmp_path: Path):
         rel = ros(A[k][0], side * A[k][1], -R) - Bp
         if side == 1:
             rel = rel * rot  # bogie_L inherits the rocker_L frame
-        bw.append(f'<joint name="drive_{w}" type="continuous"><parent link="bogie_{"L" if side == 1 else "R"}"/>'
-                  f'<child link="wheel_{w}"/><origin xyz="{rel[0]:.17g} {rel[1]:.17g} {rel[2]:.17g}"/><axis xyz="0 1 0"/>'
-                  f'<limit effort="5" velocity="0.2"/></joint>')  # fmt: skip
+        bw.append(
+            f'<joint name="drive_{w}" type="continuous"><parent link="bogie_{"L" if side == 1 else "R"}"/>'
+            f'<child link="wheel_{w}"/><origin xyz="{rel[0]:.17g} {rel[1]:.17g} {rel[2]:.17g}"/><axis xyz="0 1 0"/>'
+            f'<limit effort="5" velocity="0.2"/></joint>'
+        )
 
     def f(v: float) -> str:
         return f"{v:.17g}"
 
     text = _HAND_URDF.format(
-        wheel_links=wheel_links, bogie_wheels="\n".join(bw), dx=f(Dl[0]), dz=f(Dl[2]),
-        bxl=f(bl[0]), byl=f(bl[1]), bzl=f(bl[2]), bxr=f((Br - Dr)[0]), bzr=f((Br - Dr)[2]),
-        hxl=f(hl[0]), hyl=f(hl[1]), hzl=f(hl[2]), hxr=f(hr[0]), hyr=f(hr[1]), hzr=f(hr[2]),
-    )  # fmt: skip
+        wheel_links=wheel_links,
+        bogie_wheels="\n".join(bw),
+        dx=f(Dl[0]),
+        dz=f(Dl[2]),
+        bxl=f(bl[0]),
+        byl=f(bl[1]),
+        bzl=f(bl[2]),
+        bxr=f((Br - Dr)[0]),
+        bzr=f((Br - Dr)[2]),
+        hxl=f(hl[0]),
+        hyl=f(hl[1]),
+        hzl=f(hl[2]),
+        hxr=f(hr[0]),
+        hyr=f(hr[1]),
+        hzr=f(hr[2]),
+    )
     u = tmp_path / "hand.urdf"
     u.write_text(text)
     m = tmp_path / "map.toml"
@@ -221,10 +261,20 @@ drives = { lf = "drive_fl", rf = "drive_fr", lm = "drive_ml", rm = "drive_mr", l
 steering = { lf = "steer_fl", rf = "steer_fr" }
 """)
     g, _ = geometry_from_urdf(u, load_joint_map(m))
-    want = RoverGeometry.from_points(D=tuple(D), B=tuple(B), front=(1.184, -1.063, -R), middle=(0.0, -1.194, -R),
-                                     rear=(-1.074, -1.063, -R), theta_dot_max=0.2, steer_limit=1.0,
-                                     beta_limit=0.6, rho_limit=0.5, rate_limit=3.0,
-                                     steerable=(True, True, False, False, False, False), name="handmade")  # fmt: skip
+    want = RoverGeometry.from_points(
+        D=tuple(D),
+        B=tuple(B),
+        front=(1.184, -1.063, -R),
+        middle=(0.0, -1.194, -R),
+        rear=(-1.074, -1.063, -R),
+        theta_dot_max=0.2,
+        steer_limit=1.0,
+        beta_limit=0.6,
+        rho_limit=0.5,
+        rate_limit=3.0,
+        steerable=(True, True, False, False, False, False),
+        name="handmade",
+    )
     assert _max_diff(g, want) < 1e-9
     assert g.steerable == want.steerable and g.name == "handmade" and not g.reversed
     # a map naming a joint the URDF lacks, and a URDF that is not XML: one-line errors
