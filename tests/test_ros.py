@@ -190,8 +190,12 @@ def test_ros_out_joint_states_and_telemetry_read_back_independently(tmp_path: Pa
     csv = tmp_path / "log.csv"
     write_table(csv, _log(g))
     out = tmp_path / "x.mcap"
-    r = CliRunner().invoke(main, ["replay", str(csv), "--rover", "osr", "--out", str(out), "--ros"])
+    png = tmp_path / "x.png"
+    r = CliRunner().invoke(
+        main, ["replay", str(csv), "--rover", "osr", "--out", str(out), "--ros", "--plot", str(png)]
+    )
     assert r.exit_code == 0, r.output
+    assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 30_000
     tel = read_table(out).columns  # trctl's own reader still finds the telemetry
     js, rows = [], []
     with out.open("rb") as f:
@@ -255,3 +259,26 @@ def test_bag_verb_and_errors_are_one_line(tmp_path: Path, monkeypatch):
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     r = CliRunner().invoke(main, ["replay", str(tmp_path / "b"), "--out", str(tmp_path / "o.parquet")])
     assert r.exit_code == 1 and "'ros' extra" in r.output
+
+
+def test_foxglove_layout_panels_name_real_fields():
+    from trctl.io.telemetry import FIELDS
+
+    doc = json.loads((Path(__file__).resolve().parents[1] / "docs" / "foxglove-layout.json").read_text())
+    cfg = doc["configById"]
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(doc["layout"])) == sorted(cfg)
+    known = {f.name for f in FIELDS} | {"sim_x", "sim_y", "sim_z"}
+    titles = " ".join(c["foxglovePanelTitle"] for c in cfg.values())
+    for fig in ("Fig. 14", "Fig. 15", "Fig. 16", "Fig. 17", "Fig. 18"):
+        assert fig in titles
+    for c in cfg.values():
+        for p in [*c.get("paths", []), *([c["xAxisPath"]] if "xAxisPath" in c else [])]:
+            topic, _, fld = p["value"].partition(".")
+            if topic == "telemetry":
+                assert fld in known, p["value"]
+            else:
+                assert topic == RosMap().commands and fld.startswith("velocity["), p["value"]
