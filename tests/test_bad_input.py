@@ -76,8 +76,8 @@ def test_out_of_range_angles_are_rejected_like_non_finite():
         s = RoverState(**kw)
         ca = contact_angles(g, s, cmd)
         w = wheel_rates(g, s, ca.eta, cmd)
-        assert w.fallback[0] and ca.failed[0].any()
-        np.testing.assert_array_equal(w.theta_dot[0], g.theta_dot_max)
+        assert w.fallback and ca.failed.any()  # one sample in, one out: (6,), no sample axis
+        np.testing.assert_array_equal(w.theta_dot, g.theta_dot_max)
 
 
 def test_bad_contact_angle_input_is_flagged_and_replaced_by_flat_ground():
@@ -126,10 +126,10 @@ def test_rates_beyond_rate_limit_are_rejected_not_turned_into_commands():
         s = RoverState(psi=p.psi, **kw)
         ca = contact_angles(g, s, cmd)
         w = wheel_rates(g, s, ca.eta, cmd)
-        assert w.fallback[0] and w.failed[0][wheels].all() and ca.failed[0][wheels].all()
-        np.testing.assert_array_equal(w.theta_dot[0], p.theta_dot)
+        assert w.fallback and w.failed[wheels].all() and ca.failed[wheels].all()
+        np.testing.assert_array_equal(w.theta_dot, p.theta_dot)
     ok = RoverState(psi=p.psi, omega=[0.0, 0.9 * g.rate_limit, 0.0])
-    assert not wheel_rates(g, ok, contact_angles(g, ok, cmd).eta, cmd).fallback[0]
+    assert not wheel_rates(g, ok, contact_angles(g, ok, cmd).eta, cmd).fallback
 
 
 # ---------------------------------------------------------------------------------------- config files

@@ -165,4 +165,4 @@ def test_turn_radius_dependence_of_limiting_wheel_is_outer_wheel_on_flat_ground(
         cmd = DriveCommand(r, 1)
         p = planar_rates(g, cmd)
         w = wheel_rates(g, RoverState(psi=p.psi), np.zeros(6), cmd)
-        assert int(w.limiting_wheel[0]) in outer
+        assert int(w.limiting_wheel) in outer

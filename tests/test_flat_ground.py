@@ -85,4 +85,4 @@ def test_turn_in_place_turns_right_for_positive_direction():
     assert (p.theta_dot[[0, 2, 4]] > 0).all() and (p.theta_dot[[1, 3, 5]] < 0).all()
     w = wheel_rates(g, RoverState(psi=p.psi), np.zeros(6), DriveCommand(0.0, 1))
     assert w.fallback.all()
-    np.testing.assert_array_equal(w.theta_dot[0], p.theta_dot)
+    np.testing.assert_array_equal(w.theta_dot, p.theta_dot)

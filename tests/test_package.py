@@ -84,3 +84,22 @@ def test_info_json_typed_metadata(tmp_path):
     got = json.loads(r.output, parse_constant=lambda c: pytest.fail(c))["metadata"]
     assert got == {"scenario": "dome-straight", "trctl": True, "run": 2, "quoted": "once", "path": "a b.csv",
                    "nan": "NaN"}  # fmt: skip
+
+
+@pytest.mark.parametrize("rover", ["curiosity", "osr"])
+def test_one_sample_in_one_sample_out(rover):
+    """The README example: a state without a sample axis gives (6,) and scalars, a batch of one (1, 6)."""
+    g = trctl.RoverGeometry.preset(rover)
+    cmd = trctl.DriveCommand(radius=math.inf, direction=1)
+    one = trctl.RoverState(omega=[0.0, 0.01, 0.0], beta=0.05, beta_dot=0.01)
+    batch = trctl.RoverState(omega=[[0.0, 0.01, 0.0]], beta=[0.05], beta_dot=[0.01])
+    assert one.scalar and not batch.scalar and not one.take(slice(None)).scalar
+    ca1, caN = trctl.contact_angles(g, one, cmd), trctl.contact_angles(g, batch, cmd)
+    assert ca1.eta.shape == ca1.failed.shape == (6,) and caN.eta.shape == (1, 6)
+    w1, wN = trctl.wheel_rates(g, one, ca1.eta, cmd), trctl.wheel_rates(g, batch, caN.eta, cmd)
+    assert w1.theta_dot.shape == (6,) and np.shape(w1.xdot) == () and np.shape(w1.limiting_wheel) == ()
+    assert wN.theta_dot.shape == (1, 6) and wN.xdot.shape == (1,)
+    np.testing.assert_array_equal(w1.theta_dot, wN.theta_dot[0])
+    v1 = trctl.contact_angles_for_velocity(g, one, np.array([0.04, 0.0, 0.0]))
+    r1 = trctl.wheel_rates_for_velocity(g, one, v1.eta, np.array([0.04, 0.0, 0.0]))
+    assert v1.eta.shape == r1.theta_dot.shape == (6,)

@@ -49,17 +49,17 @@ def test_sample_solver_equals_batch_functions(preset, radius, direction, rates, 
                            f["psi"], fb, rates=rates)  # fmt: skip
         s = RoverState(**f)
         ca = contact_angles(g, s, cmd, fallback=fb)
-        np.testing.assert_array_equal(res.eta, ca.eta[0])
-        np.testing.assert_array_equal(res.contact_failed, ca.failed[0])
+        np.testing.assert_array_equal(res.eta, ca.eta)  # one sample in: no sample axis out
+        np.testing.assert_array_equal(res.contact_failed, ca.failed)
         valid = _frame.wheels_out(g, input_valid(g, _frame.state_in(g, s))[0], odd=False)
         np.testing.assert_array_equal(res.inputs_valid, valid)
         if rates:
             w = wheel_rates(g, s, ca.eta, cmd)
-            np.testing.assert_array_equal(res.theta_dot, w.theta_dot[0])
-            assert (res.xdot, res.zdot, res.omega_z) == (w.xdot[0], w.zdot[0], w.omega_z[0])
-            assert res.limiting_wheel == w.limiting_wheel[0]
-            np.testing.assert_array_equal(res.rate_failed, w.failed[0])
-            assert (res.fallback, res.scaled) == (w.fallback[0], w.scaled[0])
+            np.testing.assert_array_equal(res.theta_dot, w.theta_dot)
+            assert (res.xdot, res.zdot, res.omega_z) == (w.xdot, w.zdot, w.omega_z)
+            assert res.limiting_wheel == w.limiting_wheel
+            np.testing.assert_array_equal(res.rate_failed, w.failed)
+            assert (res.fallback, res.scaled) == (w.fallback, w.scaled)
         else:
             np.testing.assert_array_equal(res.theta_dot, p.theta_dot)
             assert res.fallback and not res.rate_failed.any()

@@ -134,6 +134,11 @@ def _out(geom: RoverGeometry, c: ContactAngles, out: ContactAngles | None = None
     return out
 
 
+def _one_sample(c: ContactAngles, scalar: bool) -> ContactAngles:
+    """The single sample of ``c`` without its sample axis where the input had none (``RoverState.scalar``)."""
+    return ContactAngles(c.eta[0], c.failed[0]) if scalar else c
+
+
 def contact_angles(
     geom: RoverGeometry,
     state: RoverState,
@@ -157,7 +162,8 @@ def contact_angles(
     ``cmd`` — the drive command (conventions §6); ``fallback`` — angle (rad) of a wheel that cannot be
     estimated; ``min_speed`` — wheel-frame speed (m/s) below which a wheel's direction is unusable;
     ``out`` — arrays to write into (above).
-    Returns ``ContactAngles``: ``eta`` (N, 6), rad, > 0 climbing (conventions §7), and ``failed``.
+    Returns ``ContactAngles``: ``eta`` (N, 6), rad, > 0 climbing (conventions §7), and ``failed``;
+    (6,) each for a ``state.scalar`` state (one sample without a sample axis) and no ``out``.
     """
     s = frames.state_in(geom, state)
     if out is not None:
@@ -168,7 +174,7 @@ def contact_angles(
     res = _contact_internal(
         geom, s, v, _fallback_internal(geom, fallback, s.n), ms, None if geom.reversed else out
     )
-    return _out(geom, res, out)
+    return _one_sample(_out(geom, res, out), state.scalar and out is None and np.ndim(fallback) <= 1)
 
 
 def contact_angles_for_velocity(
@@ -193,4 +199,4 @@ def contact_angles_for_velocity(
     v = np.asarray(v_body, dtype=float)
     v = frames.vector_in(geom, v.reshape(1, 3) if v.shape == (3,) else np.broadcast_to(v, (s.n, 3)))
     res = _contact_internal(geom, s, v, _fallback_internal(geom, fallback, s.n), min_speed)
-    return _out(geom, res)
+    return _one_sample(_out(geom, res), state.scalar and np.ndim(v_body) <= 1 and np.ndim(fallback) <= 1)

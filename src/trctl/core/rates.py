@@ -260,6 +260,11 @@ def _out(geom: RoverGeometry, w: WheelRates, out: WheelRates | None = None) -> W
     return out
 
 
+def _one_sample(w: WheelRates, scalar: bool) -> WheelRates:
+    """The single sample of ``w`` without its sample axis where the input had none (``RoverState.scalar``)."""
+    return WheelRates(*(getattr(w, f)[0] for f in WheelRates.__dataclass_fields__)) if scalar else w
+
+
 def wheel_rates(
     geom: RoverGeometry,
     state: RoverState,
@@ -279,7 +284,8 @@ def wheel_rates(
     ``eta`` — contact angles, rad (conventions §7); ``cmd`` — the drive command (conventions §6);
     ``out`` — arrays to write into (above).
     Returns ``WheelRates``: ``theta_dot`` (N, 6), rad/s (conventions §8), the chosen body motion and
-    the flags.
+    the flags; for a ``state.scalar`` state (one sample without a sample axis) with (6,) ``eta`` and no
+    ``out``: (6,) and scalars.
     """
     s = frames.state_in(geom, state)
     if out is not None:
@@ -289,9 +295,10 @@ def wheel_rates(
     if e.shape != (s.n, 6):
         e = np.broadcast_to(e, (s.n, 6))[:1] if s.n > 0 else np.broadcast_to(e, (0, 6))
     e = frames.wheels_in(geom, e, odd=True)
+    one = state.scalar and out is None and np.ndim(eta) <= 1
     if c.is_turn_in_place:
-        return _out(geom, _turn_in_place(geom, s.n, c), out)
-    return _out(geom, _rates_kernel(geom, s, e, c, None if geom.reversed else out), out)
+        return _one_sample(_out(geom, _turn_in_place(geom, s.n, c), out), one)
+    return _one_sample(_out(geom, _rates_kernel(geom, s, e, c, None if geom.reversed else out), out), one)
 
 
 def wheel_rates_for_velocity(
@@ -325,4 +332,4 @@ def wheel_rates_for_velocity(
         fallback=np.zeros(n, dtype=bool),
         scaled=np.zeros(n, dtype=bool),
     )
-    return _out(geom, out)
+    return _one_sample(_out(geom, out), state.scalar and np.ndim(eta) <= 1 and np.ndim(v_body) <= 1)

@@ -37,11 +37,15 @@ class RoverState:
     - ``psi`` (N, 6): steering angles in wheel order LF, RF, LM, RM, LR, RR; +psi steers right.
 
     Signs are those of conventions §4, in the user's frame (§9 for reversed rovers).
+
+    A state built from one sample without a sample axis (every field a scalar or a single row such as
+    ``omega=[0, 0.01, 0]``) is ``scalar``: the core's public functions then return one sample without
+    a sample axis too (``(6,)`` rather than ``(1, 6)``).
     """
 
     omega: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    beta: np.ndarray = field(default_factory=lambda: np.zeros(1))
-    beta_dot: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    beta: np.ndarray = field(default_factory=lambda: np.zeros(()))
+    beta_dot: np.ndarray = field(default_factory=lambda: np.zeros(()))
     rho: np.ndarray = field(default_factory=lambda: np.zeros(2))
     rho_dot: np.ndarray = field(default_factory=lambda: np.zeros(2))
     psi: np.ndarray = field(default_factory=lambda: np.zeros(6))
@@ -50,9 +54,12 @@ class RoverState:
         # Runs once per 8 Hz cycle in the controller, so it is written for N = 1 as much as for N = 1e6.
         arrays = []
         n = 1
+        scalar = True
         for k, w in _SHAPES:
             v = getattr(self, k)
             a = _as_samples(k, v, w)
+            if scalar and np.ndim(v) != (0 if w == 0 else 1):
+                scalar = False
             m = a.shape[0]
             if m != 1 and m != n:
                 if n != 1:
@@ -68,6 +75,12 @@ class RoverState:
                 a = np.array(a, dtype=float, order="C")
             a.flags.writeable = False
             object.__setattr__(self, k, a)
+        object.__setattr__(self, "_scalar", scalar)
+
+    @property
+    def scalar(self) -> bool:
+        """True when the state was given as one sample without a sample axis (class docstring)."""
+        return bool(self.__dict__.get("_scalar", False))
 
     @property
     def n(self) -> int:
