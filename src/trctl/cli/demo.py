@@ -96,9 +96,7 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
     click.echo("LF climbing a 30 deg rock face, the other five wheels on flat ground; per wheel:")
     click.echo(f"{'wheel':>5} {'eta [deg]':>10} {'TRCTL [rad/s]':>14} {'planar [rad/s]':>15}")
     for i, n in enumerate(WHEEL_NAMES):
-        click.echo(
-            f"{n:>5} {math.degrees(ca.eta[i]):10.2f} {w.theta_dot[i]:14.4f} {p.theta_dot[i]:15.4f}"
-        )
+        click.echo(f"{n:>5} {math.degrees(ca.eta[i]):10.2f} {w.theta_dot[i]:14.4f} {p.theta_dot[i]:15.4f}")
     lim = WHEEL_NAMES[int(w.limiting_wheel)]
     ratio = np.median(np.sort(np.abs(w.theta_dot / p.theta_dot))[1:])
     click.echo(f"limiting wheel {lim}; body xdot {float(w.xdot):.4f} m/s (planar {p.xdot:.4f});"
