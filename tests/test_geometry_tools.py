@@ -289,5 +289,5 @@ steering = { lf = "steer_fl", rf = "steer_fr" }
 def test_missing_urdf_extra_is_one_line(monkeypatch, tmp_path: Path):
     monkeypatch.setitem(sys.modules, "yourdfpy", None)
     r = CliRunner().invoke(main, ["geometry", "to-urdf", "curiosity", "--out", str(tmp_path / "c.urdf")])
-    assert r.exit_code == 1 and "'urdf' extra" in r.output and "Traceback" not in r.output
+    assert r.exit_code == 1 and "pip install 'trctl[urdf]'" in r.output and "Traceback" not in r.output
     assert math.isfinite(PRESETS["curiosity"].R_w)

@@ -258,7 +258,7 @@ def test_bag_verb_and_errors_are_one_line(tmp_path: Path, monkeypatch):
     assert r.exit_code == 1 and "Traceback" not in r.output and not (tmp_path / "o.parquet").exists()
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     r = CliRunner().invoke(main, ["replay", str(tmp_path / "b"), "--out", str(tmp_path / "o.parquet")])
-    assert r.exit_code == 1 and "'ros' extra" in r.output
+    assert r.exit_code == 1 and "pip install 'trctl[ros]'" in r.output
 
 
 def test_foxglove_layout_panels_name_real_fields():

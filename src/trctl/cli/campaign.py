@@ -24,7 +24,7 @@ class _CampaignGroup(click.Group):
         return super().parse_args(ctx, args)
 
 
-@click.group("campaign", cls=_CampaignGroup)
+@click.group("campaign", cls=_CampaignGroup, short_help="Run a campaign of drives and summarise it.")
 def campaign() -> None:
     """Run a campaign (SPEC.toml --out DIR, the ``run`` subcommand) or summarize one."""
 

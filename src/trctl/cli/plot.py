@@ -15,7 +15,7 @@ def _fmt(x: float | None, spec: str = ".2f") -> str:
     return "n/a" if x is None else format(x, spec)
 
 
-@click.command("plot")
+@click.command("plot", short_help="Plot one drive with the Sec. 5 panels.")
 @click.argument("log", type=click.Path(dir_okay=False))
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), default=None,
               help="PNG to write (default: LOG with a .png suffix).")  # fmt: skip

@@ -28,7 +28,11 @@ def _write_atomic(path: Path, text: str) -> None:
         raise
 
 
-@click.command("trend", context_settings={"ignore_unknown_options": True})
+@click.command(
+    "trend",
+    context_settings={"ignore_unknown_options": True},
+    short_help="Compare drives before and after a change.",
+)
 @click.argument("paths", nargs=-1, required=True, type=click.UNPROCESSED)
 @click.option("--labels", default="before,after", show_default=True,
               help="Names of the two periods, comma-separated.")  # fmt: skip

@@ -11,6 +11,8 @@ extra      modules                                     used by
 ``sim``    mujoco, tqdm, scipy                         the physics testbed, progress bars, profiles
 ``plot``   matplotlib                                  every figure
 ``stats``  scipy                                       statistics of the assessment tools
+``ros``    rosbags, mcap-ros2-support                  ROS 2 bags in and out (``trctl.io.ros``)
+``urdf``   yourdfpy                                    URDF in and out (``trctl.io.urdf``)
 ``all``    all of the above
 =========  ==========================================  ==============================================
 
@@ -30,9 +32,9 @@ __all__ = ["EXTRAS", "MissingExtra", "require", "missing_extra"]
 EXTRAS: dict[str, str] = {
     "pyarrow": "io",
     "mcap": "io",
-    "mcap_ros2": "io",
-    "rosbags": "io",
-    "yourdfpy": "io",
+    "mcap_ros2": "ros",
+    "rosbags": "ros",
+    "yourdfpy": "urdf",
     "mujoco": "sim",
     "tqdm": "sim",
     "scipy": "stats",

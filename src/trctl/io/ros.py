@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..core import frames
+from ..core.optional import MissingExtra, require
 
 __all__ = [
     "RosMap",
@@ -56,7 +57,6 @@ __all__ = [
 ]
 
 _WHEELS = ("lf", "rf", "lm", "rm", "lr", "rr")  # trctl wheel order (conventions §2)
-_MISSING_EXTRA = "ROS 2 bags need the 'ros' extra: pip install 'trctl[ros]' (rosbags)"
 _IMU, _JS, _TWIST, _STEP = (
     "sensor_msgs/msg/Imu",
     "sensor_msgs/msg/JointState",
@@ -195,11 +195,10 @@ def _ros_map(t: Mapping[str, Any]) -> RosMap:
 
 def _rosbags() -> tuple[Any, Any]:
     try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise ValueError(_MISSING_EXTRA) from None
-    return AnyReader, get_typestore(Stores.ROS2_HUMBLE)
+        hl, tsys = require("rosbags.highlevel"), require("rosbags.typesys")
+    except MissingExtra as e:
+        raise ValueError(str(e)) from None
+    return hl.AnyReader, tsys.get_typestore(tsys.Stores.ROS2_HUMBLE)
 
 
 def is_ros_bag(path: str | Path) -> bool:
@@ -409,11 +408,10 @@ def _one_line(e: BaseException) -> str:
 # ---------------------------------------------------------------------------------------- writing
 def _writer() -> tuple[Any, Any, Any]:
     try:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise ValueError(_MISSING_EXTRA) from None
-    return Writer, StoragePlugin, get_typestore(Stores.ROS2_HUMBLE)
+        rb, tsys = require("rosbags.rosbag2"), require("rosbags.typesys")
+    except MissingExtra as e:
+        raise ValueError(str(e)) from None
+    return rb.Writer, rb.StoragePlugin, tsys.get_typestore(tsys.Stores.ROS2_HUMBLE)
 
 
 def _time(ts: Any, ns: int) -> Any:

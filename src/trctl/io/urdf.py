@@ -32,21 +32,20 @@ import numpy as np
 
 from ..core.geometry import RoverGeometry
 from ..core.linkage import MeasuredPoints, geometry_from_measured, linkage_points
+from ..core.optional import MissingExtra, require
 
 __all__ = ["JointMap", "geometry_from_urdf", "load_joint_map", "write_urdf", "urdf_joint_map"]
 
 _WHEELS = ("lf", "rf", "lm", "rm", "lr", "rr")  # trctl wheel order (conventions §2)
-_MISSING_EXTRA = "URDF support needs the 'urdf' extra: pip install 'trctl[urdf]' (yourdfpy)"
 
 JointMap = dict[str, Any]
 
 
 def _yourdfpy() -> Any:
     try:
-        import yourdfpy
-    except ImportError:
-        raise ValueError(_MISSING_EXTRA) from None
-    return yourdfpy
+        return require("yourdfpy")
+    except MissingExtra as e:
+        raise ValueError(str(e)) from None
 
 
 def load_joint_map(path: str | Path) -> JointMap:
