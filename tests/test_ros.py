@@ -190,12 +190,8 @@ def test_ros_out_joint_states_and_telemetry_read_back_independently(tmp_path: Pa
     csv = tmp_path / "log.csv"
     write_table(csv, _log(g))
     out = tmp_path / "x.mcap"
-    png = tmp_path / "x.png"
-    r = CliRunner().invoke(
-        main, ["replay", str(csv), "--rover", "osr", "--out", str(out), "--ros", "--plot", str(png)]
-    )
+    r = CliRunner().invoke(main, ["replay", str(csv), "--rover", "osr", "--out", str(out), "--ros"])
     assert r.exit_code == 0, r.output
-    assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 30_000
     tel = read_table(out).columns  # trctl's own reader still finds the telemetry
     js, rows = [], []
     with out.open("rb") as f:

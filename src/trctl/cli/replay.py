@@ -67,13 +67,9 @@ log), else the defaults."""
 @click.option("--ros", "ros_out", is_flag=True,
               help="With an .mcap --out: also write the commanded wheel rates and steering as ROS 2 "
               "sensor_msgs/msg/JointState (CDR) for ros2 bag play.")  # fmt: skip
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
-              help="Also write a PNG: wheel-rate commands, speed ratio, attitude and suspension, "
-              "contact angles.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary as JSON.")
 def replay(input_path: str, out_path: str, preset: str, geometry_file: str | None, params_file: str | None,
-           topic: str | None, ros_map_file: str | None, ros_out: bool, plot_path: str | None,
-           as_json: bool) -> None:  # fmt: skip
+           topic: str | None, ros_map_file: str | None, ros_out: bool, as_json: bool) -> None:  # fmt: skip
     import json
 
     from ..io.logs import LogError, read_table, write_table
@@ -122,13 +118,6 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
             add_joint_commands(out_path, res.columns, ros_map)
     except (LogError, ValueError, OSError) as e:
         raise click.ClickException(f"{out_path}: {e}") from None
-    if plot_path:
-        from ..analysis.telemetry_plot import plot_telemetry
-
-        try:
-            plot_telemetry(res.columns, plot_path, title=f"{input_path}: TRCTL replay, rover {g.name}")
-        except OSError as e:
-            raise click.ClickException(f"{plot_path}: {e.strerror or e}") from None
     s = summary(res)
     if as_json:
         click.echo(dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))
@@ -142,5 +131,3 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
         f"input faults {s['input_fault_samples']}, timeout {'yes' if s['timeout_fault'] else 'no'}, "
         f"wheelie detections {s['wheelie_events']}" + (" (+ ROS 2 JointState commands)" if ros_out else "")
     )
-    if plot_path:
-        click.echo(f"wrote {plot_path}")
