@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from trctl.analysis.replay import OPTIONAL_COLUMNS, SENSOR_COLUMNS
@@ -18,6 +20,10 @@ def test_simulate_sensor_log_replays_to_the_same_commands(tmp_path: Path):
         main, ["simulate", "--scenario", "dome-shallow-arc", "--length-scale", "0.1", "--out", str(out)]
     )
     assert r.exit_code == 0, r.output
+    side = json.loads((tmp_path / "run.json").read_text(), parse_constant=lambda c: pytest.fail(c))
+    assert side["scenario"] == "dome-shallow-arc" and side["steps"]
+    md = read_table(out).metadata  # strings once, other values as strict JSON
+    assert md["scenario"] == "dome-shallow-arc" and json.loads(md["trctl"]) is True
     sens = tmp_path / "run.sensors.parquet"
     t = read_table(sens)
     assert list(t.columns)[: len(SENSOR_COLUMNS)] == list(SENSOR_COLUMNS)

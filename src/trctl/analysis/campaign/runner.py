@@ -156,10 +156,12 @@ def _error_line(e: BaseException) -> str:
 
 def _telemetry_bytes(res: Any, spec: RunSpec) -> bytes:
     from ...io.logs import write_table
+    from ...io.strict_json import dumps
     from ...sim.drive import telemetry_table
 
+    # strict JSON: a straight arc's radius is inf, written null (conventions: no NaN/Infinity tokens)
     md = {"run_id": spec.run_id, "params": json.dumps(spec.params, allow_nan=False),
-          "steps": json.dumps(res.steps, default=float)}  # fmt: skip
+          "steps": dumps(res.steps)}  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="trctl-run-") as d:
         path = write_table(Path(d) / "t.parquet", telemetry_table(res), metadata=md)
         return path.read_bytes()
