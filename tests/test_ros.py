@@ -278,3 +278,22 @@ def test_foxglove_layout_panels_name_real_fields():
                 assert fld in known, p["value"]
             else:
                 assert topic == RosMap().commands and fld.startswith("velocity["), p["value"]
+
+
+def test_telemetry_mcap_schema_is_one_foxglove_reads(tmp_path: Path):
+    """Foxglove's JSON Schema reader (mcap-support parseJsonSchema) takes an object whose properties
+    each have one type name of boolean, string, number, integer, object or array; anything else (a
+    list of types) makes it reject the whole channel."""
+    from mcap.reader import make_reader
+
+    g = RoverGeometry.preset("curiosity")
+    out = tmp_path / "t.mcap"
+    write_table(out, replay(_log(g, 16), g).columns, topic="telemetry")
+    with out.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    (schema,) = summary.schemas.values()
+    js = json.loads(schema.data)
+    assert schema.encoding == "jsonschema" and js["type"] == "object"
+    for name, p in js["properties"].items():
+        assert isinstance(p["type"], str) and p["type"] in {"boolean", "string", "number", "integer"}, name
+    assert js["properties"]["f_theta_dot_cmd_lf"]["type"] == "number"

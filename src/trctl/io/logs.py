@@ -25,7 +25,8 @@ metadata and a topic name:
   is read as plain CSV: one header row of column names, true/false columns as bool, every other
   column float64 (an empty cell is NaN); a ragged or non-numeric row is an error.
 - ``.mcap``: one JSON message per row on one channel (``topic``) with a JSON Schema (``jsonschema``
-  encoding) naming each field's type ("boolean", "integer", or ["number", "string"] for floats),
+  encoding) naming each field's type ("boolean", "integer" or "number", one name each, as Foxglove
+  requires; float fields say in ``x-nonfinite`` that non-finite values are strings),
   unit and description; ``log_time`` is the ``time`` column in ns (8 Hz from 0 without one; a
   non-finite or negative time repeats the previous log time — the exact value stays in the message).
   JSON has no NaN or infinity, so those floats are the strings ``"NaN"``, ``"Infinity"`` and
@@ -310,8 +311,10 @@ def _read_plain_csv(path: Path, text: str) -> Table:
 
 
 # ---------------------------------------------------------------------------------------- MCAP
-def _json_type(dt: np.dtype) -> Any:
-    return {"b": "boolean", "i": "integer", "f": ["number", "string"]}[dt.kind]
+def _json_type(dt: np.dtype) -> str:
+    # one type name per field: Foxglove's JSON Schema reader rejects a list of types ("number" or
+    # "string"), so the non-finite strings are stated in "x-nonfinite" instead
+    return {"b": "boolean", "i": "integer", "f": "number"}[dt.kind]
 
 
 def _mcap_schema(cols: dict[str, np.ndarray]) -> dict[str, Any]:
