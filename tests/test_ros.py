@@ -94,7 +94,12 @@ def test_rep103_axes_imu_rates_attitude_and_twist_radius(tmp_path: Path):
     assert frames.twist_radius(0.0, 0.3) == 0.0 and math.isinf(frames.twist_radius(0.2, 0.0))
 
 
-def _hand_bag(tmp_path: Path, twists, js_hz: float = 50.0, t_end: float = 6.0, gap=None) -> Path:
+_STAMPED = "geometry_msgs/msg/TwistStamped"
+
+
+def _hand_bag(
+    tmp_path: Path, twists, js_hz: float = 50.0, t_end: float = 6.0, gap=None, cmd_type="twist"
+) -> Path:
     """A bag the way a ROS rover records it: 50 Hz joint states and IMU, cmd_vel at 10 Hz."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -107,7 +112,9 @@ def _hand_bag(tmp_path: Path, twists, js_hz: float = 50.0, t_end: float = 6.0, g
     with Writer(p, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         cj = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=ts)
         ci = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=ts)
-        ct = w.add_connection("/cmd_vel", "geometry_msgs/msg/Twist", typestore=ts)
+        ct = w.add_connection(
+            "/cmd_vel", _STAMPED if cmd_type == "stamped" else "geometry_msgs/msg/Twist", typestore=ts
+        )
         msgs = []
         for k in range(int(t_end * js_hz) + 1):
             t = 1_000_000_000 + round(k * 1e9 / js_hz)
@@ -134,24 +141,29 @@ def _hand_bag(tmp_path: Path, twists, js_hz: float = 50.0, t_end: float = 6.0, g
             )
             msgs.append((t, ci, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
         for t_s, v, wz in twists:
+            tn = 1_000_000_000 + round(t_s * 1e9)
             tw = T["geometry_msgs/msg/Twist"](
                 linear=T["geometry_msgs/msg/Vector3"](x=v, y=0.0, z=0.0),
                 angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz),
             )
-            msgs.append(
-                (1_000_000_000 + round(t_s * 1e9), ct, ts.serialize_cdr(tw, "geometry_msgs/msg/Twist"))
-            )
+            if cmd_type == "stamped":
+                stamp = T["builtin_interfaces/msg/Time"](sec=tn // 10**9, nanosec=tn % 10**9)
+                tw = T[_STAMPED](header=T["std_msgs/msg/Header"](stamp=stamp, frame_id=""), twist=tw)
+                msgs.append((tn + 7_000_000, ct, ts.serialize_cdr(tw, _STAMPED)))  # received 7 ms late
+            else:
+                msgs.append((tn, ct, ts.serialize_cdr(tw, "geometry_msgs/msg/Twist")))
         for t, c, raw in sorted(msgs, key=lambda x: x[0]):
             w.write(c, t, raw)
     return p
 
 
-def test_twist_stream_to_steps_and_8hz_alignment(tmp_path: Path):
+@pytest.mark.parametrize("cmd_type", ["twist", "stamped"])
+def test_twist_stream_to_steps_and_8hz_alignment(tmp_path: Path, cmd_type: str):
     # 0-2 s: 0.1 m/s straight (repeated at 10 Hz: one step); 2-3 s: turn left in place at 0.5 rad/s;
     # 3-4 s: stopped; 4-6 s: an arc; the bag ends at 6 s
     tw = [(k / 10, 0.1, 0.0) for k in range(20)] + [(2.0 + k / 10, 0.0, 0.5) for k in range(10)]
     tw += [(3.0, 0.0, 0.0), (4.0, 0.2, -0.1)]
-    cols, _ = read_bag(_hand_bag(tmp_path, tw))
+    cols, _ = read_bag(_hand_bag(tmp_path, tw, cmd_type=cmd_type))
     assert set(SENSOR_COLUMNS) <= set(cols)
     t = cols["time"] - 1.0
     assert t[0] == 0.0 and np.allclose(np.diff(t), 0.125) and t.size == 49
@@ -297,3 +309,38 @@ def test_telemetry_mcap_schema_is_one_foxglove_reads(tmp_path: Path):
     for name, p in js["properties"].items():
         assert isinstance(p["type"], str) and p["type"] in {"boolean", "string", "number", "integer"}, name
     assert js["properties"]["f_theta_dot_cmd_lf"]["type"] == "number"
+
+
+def test_step_topic_instead_of_twist(tmp_path: Path):
+    """A step topic (Float64MultiArray [step_id, length, delta_heading], trctl signs) holds each step."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    src = write_bag(_log(RoverGeometry.preset("curiosity"), 24), tmp_path / "b", storage="sqlite3")
+    cols0, _ = read_bag(src)
+    p = tmp_path / "with_steps"
+    arr = "std_msgs/msg/Float64MultiArray"
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([src]) as r, Writer(p, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {c.topic: w.add_connection(c.topic, c.msgtype, typestore=ts) for c in r.connections}
+        cs = w.add_connection("/trctl/step", arr, typestore=ts)
+        for c, t, raw in r.messages():
+            w.write(conns[c.topic], t, raw)
+        lay = T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+        for t, d in (
+            (0, [7.0, 1.5, 0.2]),
+            (1_000_000_000, [-1.0, 0.0, 0.0]),
+            (2_000_000_000, [8.0, 0.0, -0.5]),
+        ):
+            w.write(cs, t, ts.serialize_cdr(T[arr](layout=lay, data=np.array(d)), arr))
+    m = tmp_path / "map.toml"
+    m.write_text('[ros]\nstep = "/trctl/step"\n')
+    cols, _ = read_bag(p, load_ros_map(m))
+    t = cols["time"]
+    assert (cols["step_id"][t < 1.0] == 7).all() and (cols["step_length"][t < 1.0] == 1.5).all()
+    assert (cols["step_id"][(t >= 1.0) & (t < 2.0)] == -1).all()
+    assert (cols["step_id"][t >= 2.0] == 8).all() and (cols["step_delta_heading"][t >= 2.0] == -0.5).all()
+    np.testing.assert_array_equal(cols["differential"], cols0["differential"])

@@ -10,9 +10,10 @@ MCAP file becomes a sensor log in ``trctl replay``'s schema, one row per 8 Hz cy
   ``steer_*`` (middle wheels and unmapped corners 0), their velocities -> the measured rates, the drive
   joints' effort times ``current_scale`` -> ``current_*``. ``signs`` turn a joint's position into
   trctl's angle (conventions §4); ``trctl geometry to-urdf`` writes URDFs whose signs are all +1;
-- the drive command: ``geometry_msgs/msg/Twist`` (topic ``cmd_vel``): a run of one constant (v, w)
-  is one step, ``length = v T`` and ``delta_heading = -w T`` over the time T until the next different
-  command (the last one: until the last cycle ends), ``v = 0`` a turn in place, (0, 0) no step; the
+- the drive command: ``geometry_msgs/msg/Twist`` or ``TwistStamped`` (topic ``cmd_vel``; a Twist at
+  its receive time, a TwistStamped at its stamp): a run of one constant (v, w) is one step,
+  ``length = v T`` and ``delta_heading = -w T`` over the time T until the next different command
+  (the last one: until the last cycle ends), ``v = 0`` a turn in place, (0, 0) no step; the
   controller's drive-step timeout follows from the step as for any other. Or a step topic (``step``),
   ``std_msgs/msg/Float64MultiArray`` with ``data = [step_id, length, delta_heading]`` in trctl's signs.
 
@@ -63,6 +64,7 @@ _IMU, _JS, _TWIST, _STEP = (
     "geometry_msgs/msg/Twist",
     "std_msgs/msg/Float64MultiArray",
 )
+_TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 _SIGN_KEYS = ("differential", "bogies", "steering", "drives")
 
 
@@ -269,8 +271,9 @@ def read_bag(path: str | Path, ros_map: RosMap | None = None) -> tuple[dict[str,
             found = {c.topic: c.msgtype for c in conns}
             expect = {m.imu: _IMU, m.joint_states: _JS, cmd_topic: _STEP if m.step else _TWIST}
             for topic, ty in expect.items():
-                if topic in found and found[topic] != ty:
-                    raise ValueError(f"topic {topic} carries {found[topic]}, expected {ty}")
+                ok = (ty, _TWIST_STAMPED) if ty == _TWIST else (ty,)
+                if topic in found and found[topic] not in ok:
+                    raise ValueError(f"topic {topic} carries {found[topic]}, expected {' or '.join(ok)}")
             if m.imu not in found and m.joint_states not in found:
                 have = sorted({c.topic for c in r.connections})
                 raise ValueError(f"no {m.imu} or {m.joint_states} topic (the bag has {have}; see --ros-map)")
@@ -302,7 +305,9 @@ def read_bag(path: str | Path, ros_map: RosMap | None = None) -> tuple[dict[str,
                         raise ValueError(f"{m.step}: expected data [step_id, length, delta_heading], got {d}")
                     steps.append((log_ns, float(d[0]), float(d[1]), float(d[2])))
                 else:
-                    cmds.append((log_ns, float(msg.linear.x), float(msg.angular.z)))
+                    tw = msg.twist if c.msgtype == _TWIST_STAMPED else msg
+                    t_cmd = _stamp_ns(msg, log_ns)  # TwistStamped: its stamp; Twist: receive time
+                    cmds.append((t_cmd, float(tw.linear.x), float(tw.angular.z)))
     except ValueError as e:
         raise ValueError(f"{p}: {e}") from None
     except Exception as e:  # rosbags raises its own errors for corrupt or unsupported bags
