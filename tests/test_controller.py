@@ -539,7 +539,7 @@ def test_step_theta_dot_max_is_honoured_end_to_end():
     s = RoverState(omega=kw["omega"], beta=kw["beta"], beta_dot=kw["beta_dot"], rho=kw["rho"],
                    rho_dot=kw["rho_dot"], psi=kw["steer"])  # fmt: skip
     ca = contact_angles(CUR, s, step.command(), fallback=0.0)
-    np.testing.assert_allclose(td[-1], wheel_rates(CUR, s, ca.eta, step.command()).theta_dot[0], rtol=1e-12)
+    np.testing.assert_allclose(td[-1], wheel_rates(CUR, s, ca.eta, step.command()).theta_dot, rtol=1e-12)
     assert outs[-1].telemetry["theta_dot_cap"] == half
     turn = DriveStep.turn_in_place(0.3, theta_dot_max=half)
     o = drive(Controller(CUR), turn, 1)[0]
