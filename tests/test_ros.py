@@ -205,6 +205,7 @@ def test_ros_out_joint_states_and_telemetry_read_back_independently(tmp_path: Pa
     r = CliRunner().invoke(main, ["replay", str(csv), "--rover", "osr", "--out", str(out), "--ros"])
     assert r.exit_code == 0, r.output
     tel = read_table(out).columns  # trctl's own reader still finds the telemetry
+    assert out.stat().st_mode & 0o777 == (tmp_path / "log.csv").stat().st_mode & 0o777
     js, rows = [], []
     with out.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

@@ -595,6 +595,7 @@ def add_joint_commands(
                 msg = JS(header=h, name=names, position=P[i].copy(), velocity=V[i].copy(), effort=np.zeros(0))
                 mw.add_message(cid, int(ns[i]), bytes(ts.serialize_cdr(msg, _JS)), int(ns[i]), i)
             mw.finish()
+        os.chmod(tmp, p.stat().st_mode & 0o777)  # mkstemp makes it 0600; keep the telemetry's mode
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
