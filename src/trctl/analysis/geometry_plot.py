@@ -72,7 +72,7 @@ def plot_linkage(g: RoverGeometry, path: str | Path) -> Path:
     top.set_xlabel("x, forward [m]")
     top.set_ylabel("y, right [m] (left side up)")
     top.set_title("top view")
-    top.legend(loc="center", fontsize=8, ncol=2)
+    top.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)  # beside: the middle is busy
     top.grid(alpha=0.3)
     out = Path(path)
     fig.savefig(out, dpi=120)
