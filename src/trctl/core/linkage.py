@@ -282,8 +282,10 @@ def geometry_toml(g: RoverGeometry, *, source: str = "", notes: Sequence[str] = 
         lines.append(f"# Built from {source}; load with --geometry FILE.")
     lines += [f"# note: {n}" for n in notes]
     if g.reversed:
-        lines.append("# The link parameters are in the paper's frame, turned by pi (conventions §9): its front")
-        lines.append("# wheel A1 on the rocker is this rover's rear wheel, its rear wheel A5 this rover's front.")
+        lines += [
+            "# Link parameters in the paper's frame, turned by pi (conventions §9): its front wheel A1",
+            "# (on the rocker) is this rover's rear wheel, its rear wheel A5 this rover's front wheel.",
+        ]
     lines.append("")
     table = {k: (v, m) for k, v, m in parameter_table(g)}
     for k, v in g.to_dict().items():
