@@ -345,3 +345,24 @@ def test_step_topic_instead_of_twist(tmp_path: Path):
     assert (cols["step_id"][(t >= 1.0) & (t < 2.0)] == -1).all()
     assert (cols["step_id"][t >= 2.0] == 8).all() and (cols["step_delta_heading"][t >= 2.0] == -0.5).all()
     np.testing.assert_array_equal(cols["differential"], cols0["differential"])
+
+
+def test_a_urdf_joint_map_names_the_ros_joints(tmp_path: Path):
+    m = tmp_path / "map.toml"
+    m.write_text("""[joints]
+differential = ["rk_l", "rk_r"]
+bogies = ["bg_l", "bg_r"]
+drives = { lf = "a", rf = "b", lm = "c", rm = "d", lr = "e", rr = "f" }
+steering = { lf = "s1", rf = "s2" }
+""")
+    rm = load_ros_map(m)
+    assert (rm.differential, rm.bogies, rm.steering["rf"], rm.drives["rr"]) == (
+        "rk_l",
+        ("bg_l", "bg_r"),
+        "s2",
+        "f",
+    )
+    assert rm.imu == "/imu" and set(rm.steering) == {"lf", "rf"}
+    m.write_text(m.read_text() + '[ros]\nimu = "/x/imu"\n')
+    rm = load_ros_map(m)
+    assert rm.imu == "/x/imu" and rm.differential == "rk_l"

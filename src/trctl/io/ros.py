@@ -123,7 +123,9 @@ def default_ros_map(joint_map: Mapping[str, Any] | None = None) -> dict[str, Any
 
 
 def load_ros_map(path: str | Path | None) -> RosMap:
-    """The ``[ros]`` table of a TOML file (the defaults for ``None``); ``ValueError`` naming the key."""
+    """The ``[ros]`` table of a TOML file (the defaults for ``None``); without ``[ros.joints]`` the joint
+    names come from the file's ``[joints]`` table (a URDF joint map, ``trctl.io.urdf``) where it has
+    one. ``ValueError`` naming the key."""
     if path is None:
         return RosMap()
     p = Path(path)
@@ -134,8 +136,14 @@ def load_ros_map(path: str | Path | None) -> RosMap:
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{p}: not valid TOML ({e})") from None
     t = data.get("ros")
+    urdf_joints = data.get("joints")
+    if t is None and isinstance(urdf_joints, dict):
+        t = {}  # a URDF joint map alone: its joint names, the default topics
     if not isinstance(t, dict):
         raise ValueError(f"{p}: missing [ros] table (topics imu, joint_states, cmd_vel; [ros.joints])")
+    if "joints" not in t and isinstance(urdf_joints, dict):
+        t = {**t, "joints": {k: urdf_joints[k] for k in ("differential", "bogies", "steering", "drives")
+                             if k in urdf_joints}}  # fmt: skip
     try:
         return _ros_map(t)
     except (ValueError, TypeError) as e:
