@@ -10,9 +10,10 @@ MCAP file becomes a sensor log in ``trctl replay``'s schema, one row per 8 Hz cy
   ``steer_*`` (middle wheels and unmapped corners 0), their velocities -> the measured rates, the drive
   joints' effort times ``current_scale`` -> ``current_*``. ``signs`` turn a joint's position into
   trctl's angle (conventions §4); ``trctl geometry to-urdf`` writes URDFs whose signs are all +1;
-- the drive command: ``geometry_msgs/msg/Twist`` (topic ``cmd_vel``): a run of one constant (v, w)
-  is one step, ``length = v T`` and ``delta_heading = -w T`` over the time T until the next different
-  command (the last one: until the last cycle ends), ``v = 0`` a turn in place, (0, 0) no step; the
+- the drive command: ``geometry_msgs/msg/Twist`` or ``TwistStamped`` (topic ``cmd_vel``; a Twist at
+  its receive time, a TwistStamped at its stamp): a run of one constant (v, w) is one step,
+  ``length = v T`` and ``delta_heading = -w T`` over the time T until the next different command
+  (the last one: until the last cycle ends), ``v = 0`` a turn in place, (0, 0) no step; the
   controller's drive-step timeout follows from the step as for any other. Or a step topic (``step``),
   ``std_msgs/msg/Float64MultiArray`` with ``data = [step_id, length, delta_heading]`` in trctl's signs.
 
@@ -44,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..core import frames
+from ..core.optional import MissingExtra, require
 
 __all__ = [
     "RosMap",
@@ -56,13 +58,13 @@ __all__ = [
 ]
 
 _WHEELS = ("lf", "rf", "lm", "rm", "lr", "rr")  # trctl wheel order (conventions §2)
-_MISSING_EXTRA = "ROS 2 bags need the 'ros' extra: pip install 'trctl[ros]' (rosbags)"
 _IMU, _JS, _TWIST, _STEP = (
     "sensor_msgs/msg/Imu",
     "sensor_msgs/msg/JointState",
     "geometry_msgs/msg/Twist",
     "std_msgs/msg/Float64MultiArray",
 )
+_TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 _SIGN_KEYS = ("differential", "bogies", "steering", "drives")
 
 
@@ -121,7 +123,9 @@ def default_ros_map(joint_map: Mapping[str, Any] | None = None) -> dict[str, Any
 
 
 def load_ros_map(path: str | Path | None) -> RosMap:
-    """The ``[ros]`` table of a TOML file (the defaults for ``None``); ``ValueError`` naming the key."""
+    """The ``[ros]`` table of a TOML file (the defaults for ``None``); without ``[ros.joints]`` the joint
+    names come from the file's ``[joints]`` table (a URDF joint map, ``trctl.io.urdf``) where it has
+    one. ``ValueError`` naming the key."""
     if path is None:
         return RosMap()
     p = Path(path)
@@ -132,8 +136,14 @@ def load_ros_map(path: str | Path | None) -> RosMap:
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{p}: not valid TOML ({e})") from None
     t = data.get("ros")
+    urdf_joints = data.get("joints")
+    if t is None and isinstance(urdf_joints, dict):
+        t = {}  # a URDF joint map alone: its joint names, the default topics
     if not isinstance(t, dict):
         raise ValueError(f"{p}: missing [ros] table (topics imu, joint_states, cmd_vel; [ros.joints])")
+    if "joints" not in t and isinstance(urdf_joints, dict):
+        t = {**t, "joints": {k: urdf_joints[k] for k in ("differential", "bogies", "steering", "drives")
+                             if k in urdf_joints}}  # fmt: skip
     try:
         return _ros_map(t)
     except (ValueError, TypeError) as e:
@@ -195,11 +205,10 @@ def _ros_map(t: Mapping[str, Any]) -> RosMap:
 
 def _rosbags() -> tuple[Any, Any]:
     try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise ValueError(_MISSING_EXTRA) from None
-    return AnyReader, get_typestore(Stores.ROS2_HUMBLE)
+        hl, tsys = require("rosbags.highlevel"), require("rosbags.typesys")
+    except MissingExtra as e:
+        raise ValueError(str(e)) from None
+    return hl.AnyReader, tsys.get_typestore(tsys.Stores.ROS2_HUMBLE)
 
 
 def is_ros_bag(path: str | Path) -> bool:
@@ -270,8 +279,9 @@ def read_bag(path: str | Path, ros_map: RosMap | None = None) -> tuple[dict[str,
             found = {c.topic: c.msgtype for c in conns}
             expect = {m.imu: _IMU, m.joint_states: _JS, cmd_topic: _STEP if m.step else _TWIST}
             for topic, ty in expect.items():
-                if topic in found and found[topic] != ty:
-                    raise ValueError(f"topic {topic} carries {found[topic]}, expected {ty}")
+                ok = (ty, _TWIST_STAMPED) if ty == _TWIST else (ty,)
+                if topic in found and found[topic] not in ok:
+                    raise ValueError(f"topic {topic} carries {found[topic]}, expected {' or '.join(ok)}")
             if m.imu not in found and m.joint_states not in found:
                 have = sorted({c.topic for c in r.connections})
                 raise ValueError(f"no {m.imu} or {m.joint_states} topic (the bag has {have}; see --ros-map)")
@@ -303,7 +313,9 @@ def read_bag(path: str | Path, ros_map: RosMap | None = None) -> tuple[dict[str,
                         raise ValueError(f"{m.step}: expected data [step_id, length, delta_heading], got {d}")
                     steps.append((log_ns, float(d[0]), float(d[1]), float(d[2])))
                 else:
-                    cmds.append((log_ns, float(msg.linear.x), float(msg.angular.z)))
+                    tw = msg.twist if c.msgtype == _TWIST_STAMPED else msg
+                    t_cmd = _stamp_ns(msg, log_ns)  # TwistStamped: its stamp; Twist: receive time
+                    cmds.append((t_cmd, float(tw.linear.x), float(tw.angular.z)))
     except ValueError as e:
         raise ValueError(f"{p}: {e}") from None
     except Exception as e:  # rosbags raises its own errors for corrupt or unsupported bags
@@ -409,11 +421,10 @@ def _one_line(e: BaseException) -> str:
 # ---------------------------------------------------------------------------------------- writing
 def _writer() -> tuple[Any, Any, Any]:
     try:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise ValueError(_MISSING_EXTRA) from None
-    return Writer, StoragePlugin, get_typestore(Stores.ROS2_HUMBLE)
+        rb, tsys = require("rosbags.rosbag2"), require("rosbags.typesys")
+    except MissingExtra as e:
+        raise ValueError(str(e)) from None
+    return rb.Writer, rb.StoragePlugin, tsys.get_typestore(tsys.Stores.ROS2_HUMBLE)
 
 
 def _time(ts: Any, ns: int) -> Any:
@@ -592,6 +603,7 @@ def add_joint_commands(
                 msg = JS(header=h, name=names, position=P[i].copy(), velocity=V[i].copy(), effort=np.zeros(0))
                 mw.add_message(cid, int(ns[i]), bytes(ts.serialize_cdr(msg, _JS)), int(ns[i]), i)
             mw.finish()
+        os.chmod(tmp, p.stat().st_mode & 0o777)  # mkstemp makes it 0600; keep the telemetry's mode
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
