@@ -275,7 +275,15 @@ class TorqueFeedbackParams:
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """All parameters of ``trctl.Controller`` (module docstring for the TOML layout and defaults)."""
+    """All parameters of ``trctl.Controller`` (module docstring for the TOML layout, defaults, units).
+
+    ``trctl_enabled`` (False: planar driving), ``algorithm`` (adaptive or forced planar),
+    ``control_mode`` (RATE or POS), ``telem_mode`` (WORLD or ROVER attitude rates), ``icr_middle_threshold``
+    (m), ``min_arc_length`` (m), ``rate_filter_tau`` (s), ``max_dt`` (s), ``control_period`` (s),
+    ``max_wheel_accel`` (rad/s^2, 0 off), ``variant`` (TRCTL or torque feedback), ``velocity_source``
+    (flat ground or measured), ``velocity_max_age`` (s); the tables ``wheelie`` (``WheelieParams``),
+    ``timeout`` (``TimeoutParams``) and ``torque_feedback`` (``TorqueFeedbackParams``).
+    """
 
     trctl_enabled: bool = True
     algorithm: Algorithm = Algorithm.ADAPTIVE

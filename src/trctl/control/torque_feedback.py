@@ -46,8 +46,8 @@ def measured_torque(current: Sequence[float], torque_per_amp: float, no_load_cur
     Parameters: ``current`` — six signed drive currents, A; ``torque_per_amp`` — wheel torque per amp
     above the no-load current, N m/A; ``no_load_current`` — A.
 
-    >>> measured_torque([1.05, -0.55, 0.0, 0.05, 2.05, math.nan], 10.0, 0.05)[:5]
-    [10.0, -5.0, 0.0, 0.0, 20.0]
+    >>> [round(x, 9) for x in measured_torque([1.05, -0.55, 0.0, 0.05, 2.05, math.nan], 10.0, 0.05)]
+    [10.0, -5.0, 0.0, 0.0, 20.0, nan]
     """
     out = []
     for c in current:
