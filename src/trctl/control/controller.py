@@ -101,6 +101,7 @@ __all__ = [
 
 _NAN = math.nan
 _NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
+_NAN6_ARRAY = np.full(6, _NAN)
 _ZERO6 = (0.0,) * 6
 _FALSE6 = (False,) * 6
 _isfinite = math.isfinite
@@ -259,22 +260,22 @@ RECORD_WHEELS: dict[str, str] = {
 }  # fmt: skip
 
 _SCALAR_KEYS = tuple(RECORD_SCALARS)
-_SCALAR_GET = attrgetter(*RECORD_SCALARS.values())
-_SEQ_KEYS = (*chain.from_iterable(_GROUPS), *chain.from_iterable(map(wheel_fields, RECORD_WHEELS)))
-_SEQ_GET = attrgetter(*_GROUPS.values(), *RECORD_WHEELS.values())
+_GROUP_KEYS = (*_GROUPS, *map(wheel_fields, RECORD_WHEELS))
+_RECORD_GET = attrgetter(*RECORD_SCALARS.values(), *_GROUPS.values(), *RECORD_WHEELS.values())
 
 #: Every key of a telemetry record, in order: the names of ``trctl.io.telemetry.FIELDS`` (the one schema).
 TELEMETRY_FIELDS: tuple[str, ...] = FIELD_NAMES
 
 #: The fields ``record`` fills, in the order of its values (all of the schema: ``RecordLayout`` checks).
-_BUILT: tuple[str, ...] = (*_SCALAR_KEYS, *_SEQ_KEYS)
-_LAYOUT = RecordLayout(_BUILT)
+_BUILT: tuple[str, ...] = (*_SCALAR_KEYS, *chain.from_iterable(_GROUP_KEYS))
+_LAYOUT = RecordLayout((*_SCALAR_KEYS, *_GROUP_KEYS))
 
 
 def record(cy: CycleRecord) -> TelemetryRecord:
     """The telemetry record of cycle ``cy``: each field from its named attribute (``RECORD_SCALARS``,
-    ``RECORD_WHEELS``), one tuple in ``_LAYOUT`` order (cheaper at 8 Hz than a 100-key dict)."""
-    return TelemetryRecord((*_SCALAR_GET(cy), *chain.from_iterable(_SEQ_GET(cy))), _LAYOUT)
+    ``RECORD_WHEELS``), the attributes' values in one tuple in ``_LAYOUT`` order (cheaper at 8 Hz
+    than a 100-key dict). The controller replaces, never changes, the sequences it records."""
+    return TelemetryRecord(_RECORD_GET(cy), _LAYOUT)
 
 
 # ---------------------------------------------------------------------------------------------- helpers
@@ -283,16 +284,18 @@ def scalar_speed_ratio(td: Sequence[float], ref: Sequence[float]) -> float:
     commanded against its planar direction counts negative), the slowest commanded wheel dropped (a
     zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.io.telemetry.speed_ratio`` (same sign, tie and zero rules; checked in tests)."""
-    slowness, ratios = [], []
+    ratios = []
+    slowest, s_min = 0, math.inf
     for i in range(6):  # indexing six items is cheaper than zip(..., strict=True)
         a, b = td[i], ref[i]
         if b == 0.0:
-            slowness.append(-1.0)
-            ratios.append(1.0 if a == 0.0 else math.inf)
+            s, r = -1.0, (1.0 if a == 0.0 else math.inf)
         else:
-            slowness.append(abs(a))
-            ratios.append(a / b)
-    del ratios[slowness.index(min(slowness))]  # the first of equally slow wheels, like a stable sort
+            s, r = (a if a >= 0.0 else -a), a / b
+        if s < s_min:  # the first of equally slow wheels, like a stable sort
+            slowest, s_min = i, s
+        ratios.append(r)
+    del ratios[slowest]
     ratios.sort()
     return ratios[2]
 
@@ -454,7 +457,7 @@ class Controller:
         if self._vel is not None:
             self._measured_velocity(s, t)
         self._stall_check(s, cy)
-        self._suspension_rates(s, cy, t, dt_ok, gap)
+        self._suspension_rates(cy, t, dt_ok, gap)
         self._integrate(self._clock_tick(t, dt_ok))
         driving = self._manage_step(s.step)
         res = self._solve(cy, driving)
@@ -474,13 +477,36 @@ class Controller:
     # ---- 1. inputs
     def _read(self, s: ControllerSample, cy: CycleRecord) -> float:
         """The sample's values as floats in ``cy`` (malformed ones NaN, flagged); returns the time."""
-        cy.time = t = _f(s.time)
-        cy.rho = _fseq(s.rho, 2)
-        cy.steer = _fseq(s.steer, 6)
-        cy.current = current = _fseq(s.current, 6)
-        cy.beta = _f(s.beta)
-        cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw = _f(s.roll), _f(s.pitch), _f(s.yaw)
-        omega = _fseq(s.omega, 3)
+        try:  # the well-formed sample in one go; any malformed field takes the field-by-field path
+            t, beta, roll, pitch, yaw = (
+                float(s.time),
+                float(s.beta),
+                float(s.roll),
+                float(s.pitch),
+                float(s.yaw),
+            )
+            self._beta_m = float(s.beta_dot)
+            rho, steer, current = (
+                list(map(float, s.rho)),
+                list(map(float, s.steer)),
+                list(map(float, s.current)),
+            )
+            omega, self._rho_m = list(map(float, s.omega)), list(map(float, s.rho_dot))
+            if (
+                len(rho) != 2
+                or len(self._rho_m) != 2
+                or len(steer) != 6
+                or len(current) != 6
+                or len(omega) != 3
+            ):
+                raise ValueError("shape")
+        except (TypeError, ValueError, OverflowError):
+            t, beta, roll, pitch, yaw = _f(s.time), _f(s.beta), _f(s.roll), _f(s.pitch), _f(s.yaw)
+            self._beta_m = _f(s.beta_dot)
+            rho, steer, current = _fseq(s.rho, 2), _fseq(s.steer, 6), _fseq(s.current, 6)
+            omega, self._rho_m = _fseq(s.omega, 3), _fseq(s.rho_dot, 2)
+        cy.time, cy.beta, cy.rho, cy.steer, cy.current = t, beta, rho, steer, current
+        cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw
         P = self.params
         if P.telem_mode == TelemMode.WORLD:
             cy.world_rates, cy.rover_rates = world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
@@ -567,14 +593,11 @@ class Controller:
         return d
 
     # ---- 3. suspension rates
-    def _suspension_rates(
-        self, s: ControllerSample, cy: CycleRecord, t: float, dt_ok: bool, gap: bool
-    ) -> None:
+    def _suspension_rates(self, cy: CycleRecord, t: float, dt_ok: bool, gap: bool) -> None:
         """Suspension rates into ``cy``: measured where finite, else the filtered backward difference
         of the angles (module docstring: nothing beyond the rate limit enters the filter's state)."""
-        rho = cy.rho
-        rho_m = _fseq(s.rho_dot, 2)
-        measured = (_f(s.beta_dot), rho_m[0], rho_m[1])
+        rho, rho_m = cy.rho, self._rho_m
+        measured = (self._beta_m, rho_m[0], rho_m[1])
         angles = (cy.beta, rho[0], rho[1])
         if math.isinf(measured[0]) or math.isinf(measured[1]) or math.isinf(measured[2]):
             self._faults.append("infinite measured rate (the rate from the angles is used)")
@@ -845,7 +868,7 @@ class Controller:
             cy.wheel_pos = pos_out = [pos[i] + td[i] * dt for i in range(6)]
             pos_arr = np.array(pos_out)
         else:
-            cy.wheel_pos, pos_arr = _NAN6, np.full(6, _NAN)
+            cy.wheel_pos, pos_arr = _NAN6, _NAN6_ARRAY.copy()  # a copy: cheaper than np.full
         st = self._step
         if st is not None:
             cy.step_id, cy.radius, cy.direction = st.step_id, st.radius, st.direction

@@ -98,8 +98,12 @@ class WheelieSuppressor:
         clear a detection."""
         p = self.p
         a_on, r_on, i_thr, rel = p.angle_threshold, p.rate_threshold, p.current_threshold, p.release_angle
-        on = p.enabled
         act = self.active
+        if -a_on <= rho[0] <= a_on and -a_on <= rho[1] <= a_on and not (act[0] or act[1] or act[2] or act[3]):
+            # both bogies within the onset angle and nothing detected: nothing to detect, lift or correct
+            self.lifted = [False, False, False, False]
+            return theta_dot, [False, False, False, False], 1.0
+        on = p.enabled
         lifted = [False, False, False, False]
         td = theta_dot
         corrected = False

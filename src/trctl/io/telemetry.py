@@ -214,45 +214,60 @@ FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in FIELDS)
 
 
 class RecordLayout:
-    """The order in which a producer lays out the values of its records: ``names``, every field of
-    ``FIELDS`` exactly once, in any order (the producer's own, cheapest to build)."""
+    """How a producer lays out the values of its records: ``slots``, each a field name (the slot holds
+    that field's value) or a tuple of field names (the slot holds one sequence of their values, in
+    that order); together every field of ``FIELDS`` exactly once, in the producer's own order (the
+    cheapest for it to build)."""
 
-    __slots__ = ("names", "index")
+    __slots__ = ("slots", "index")
 
-    def __init__(self, names: Sequence[str]) -> None:
-        names = tuple(names)
+    def __init__(self, slots: Sequence[str | tuple[str, ...]]) -> None:
+        self.slots = tuple(slots)
+        self.index: dict[str, tuple[int, int]] = {}  # field -> (slot, position in it; -1: the slot itself)
+        names: list[str] = []
+        for j, sl in enumerate(self.slots):
+            if isinstance(sl, str):
+                self.index[sl] = (j, -1)
+                names.append(sl)
+            else:
+                self.index.update((n, (j, i)) for i, n in enumerate(sl))
+                names.extend(sl)
         missing = sorted(set(FIELD_NAMES) - set(names))
         unknown = sorted(set(names) - set(FIELD_NAMES))
         if missing or unknown or len(set(names)) != len(names):
             raise ValueError(f"record layout: missing {missing}, unknown {unknown} or repeated fields")
-        self.names = names
-        self.index: dict[str, int] = {n: i for i, n in enumerate(names)}
 
     def record(self, values: Mapping[str, Any]) -> TelemetryRecord:
         """A ``TelemetryRecord`` of a mapping of ``values`` by field name (a missing one: its default)."""
-        return TelemetryRecord(tuple(values.get(n, FIELD_BY_NAME[n].value) for n in self.names), self)
+
+        def get(n: str) -> Any:
+            return values.get(n, FIELD_BY_NAME[n].value)
+
+        return TelemetryRecord(
+            tuple(get(sl) if isinstance(sl, str) else tuple(map(get, sl)) for sl in self.slots), self
+        )
 
 
 class TelemetryRecord(Mapping[str, Any]):
     """One control cycle's record: a read-only mapping of every field of ``FIELDS`` (iterated in
-    ``FIELDS`` order) to its value, held as one tuple of ``values`` in ``layout`` order. Building it
-    costs one tuple, not a 100-key dict, at 8 Hz; ``records_to_columns`` transposes such records
+    ``FIELDS`` order) to its value, held as one tuple of slot values in ``layout`` order (a per-wheel
+    group is one sequence, kept by reference: the producer never changes it afterwards). Building it
+    costs one short tuple, not a 100-key dict, at 8 Hz; ``records_to_columns`` transposes such records
     directly. ``to_dict()`` gives a plain dict (e.g. for JSON)."""
 
     __slots__ = ("values_", "layout")
 
     def __init__(self, values: tuple[Any, ...], layout: RecordLayout) -> None:
-        if len(values) != len(layout.names):
-            raise ValueError(f"telemetry record: {len(values)} values for {len(layout.names)} fields")
         self.values_ = values
         self.layout = layout
 
     def __getitem__(self, name: str) -> Any:
-        return self.values_[self.layout.index[name]]
+        j, i = self.layout.index[name]
+        v = self.values_[j]
+        return v if i < 0 else v[i]
 
     def get(self, name: str, default: Any = None) -> Any:
-        i = self.layout.index.get(name)
-        return default if i is None else self.values_[i]
+        return self[name] if name in self.layout.index else default
 
     def __contains__(self, name: object) -> bool:
         return name in self.layout.index
@@ -265,8 +280,7 @@ class TelemetryRecord(Mapping[str, Any]):
 
     def to_dict(self) -> dict[str, Any]:
         """The record as a plain dict in ``FIELDS`` order."""
-        v, ix = self.values_, self.layout.index
-        return {n: v[ix[n]] for n in FIELD_NAMES}
+        return {n: self[n] for n in FIELD_NAMES}
 
     def __repr__(self) -> str:
         return f"TelemetryRecord({self.to_dict()!r})"
@@ -337,15 +351,20 @@ def records_to_columns(records: Sequence[Mapping[str, Any]], *, strict: bool = T
 
 
 def _columns_of_records(records: Sequence[TelemetryRecord]) -> dict[str, np.ndarray]:
-    """``records_to_columns`` of ``TelemetryRecord``s: their value tuples transposed, per layout."""
-    by_layout: dict[int, list[int]] = {}
-    for i, r in enumerate(records):
-        by_layout.setdefault(id(r.layout), []).append(i)
-    if len(by_layout) == 1:
-        lay = records[0].layout
-        cols = list(zip(*(r.values_ for r in records), strict=True))
-        return {f.name: _column(f.name, cols[lay.index[f.name]], f.np_dtype) for f in FIELDS}
-    return {f.name: _column(f.name, [r[f.name] for r in records], f.np_dtype) for f in FIELDS}
+    """``records_to_columns`` of ``TelemetryRecord``s: their slot values transposed (one layout), or
+    read field by field (several)."""
+    lay = records[0].layout
+    if any(r.layout is not lay for r in records):
+        return {f.name: _column(f.name, [r[f.name] for r in records], f.np_dtype) for f in FIELDS}
+    by_slot: list[Any] = list(zip(*(r.values_ for r in records), strict=True))
+    for j, sl in enumerate(lay.slots):
+        if not isinstance(sl, str):  # a group: transpose its sequences into one column per field
+            by_slot[j] = list(zip(*by_slot[j], strict=True))
+    out = {}
+    for f in FIELDS:
+        j, i = lay.index[f.name]
+        out[f.name] = _column(f.name, by_slot[j] if i < 0 else by_slot[j][i], f.np_dtype)
+    return out
 
 
 def stack_wheels(columns: Mapping[str, np.ndarray], prefix: str) -> np.ndarray:
