@@ -13,9 +13,13 @@ record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a
 through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
 project machine. The load average is printed: the figures mean little on a busy machine.
 
-``--baseline REV`` also times the controller of git revision REV (``src/trctl/controller.py`` at REV,
-run on today's core) beside today's, alternating which goes first sample by sample, and prints the
-median and p99 of both and their ratio: a before/after of the shell measured in the same run.
+``--baseline REV`` also times the controller of git revision REV (``src/trctl/control/`` at REV, or
+``src/trctl/controller.py`` before the layout move, run on today's core) beside today's, alternating
+which goes first sample by sample, and prints the median and p99 of both and their ratio: a
+before/after measured in the same run. "The shell alone" times ``step`` with its core call replaced
+by a replay of the results the real call gave on a first pass (``Replayed``), for today's controller
+and the baseline's: the shell's own cost in context (step - solve above also charges the shell with
+the cache misses the solver suffers between Python cycles).
 """
 
 from __future__ import annotations
@@ -174,6 +178,54 @@ def against_baseline(g: RoverGeometry, base, step: DriveStep, ss: list[Controlle
     return lat * 1e6
 
 
+class Replayed:
+    """A stand-in for a controller's ``SampleSolver``: records the results of the real one on a first
+    pass, then returns them call by call, so a timed pass measures the shell alone, in context."""
+
+    def __init__(self, solver: SampleSolver) -> None:
+        self.real, self.results, self.k, self.recording = solver, [], 0, True
+
+    def solve(self, *a, **kw):
+        if self.recording:
+            r = self.real.solve(*a, **kw)
+            self.results.append(r)
+            return r
+        r = self.results[self.k]
+        self.k += 1
+        return r
+
+
+def shell_alone(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:
+    """(1 or 2, n) latencies, us, of ``Controller.step`` (today's, and the baseline's if ``base``) with
+    the core call replayed (``Replayed``): the shell's own cost, alternated sample by sample."""
+    ctls, seqs = [Controller(g)], [ss]
+    if base is not None:
+        bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
+        ctls.append(base.Controller(g))
+        seqs.append([replace(base.ControllerSample(**{f.name: getattr(s, f.name) for f in fields(s)}),
+                             step=bstep) for s in ss])  # fmt: skip
+    reps = []
+    for c, seq in zip(ctls, seqs, strict=True):
+        r = Replayed(c._solver)
+        c._solver = r
+        for s in seq:
+            c.step(s)
+        c.reset()
+        r.recording = False
+        reps.append(r)
+    lat = np.empty((len(ctls), len(ss)))
+    clock = time.perf_counter
+    order = list(range(len(ctls)))
+    for i in range(len(ss)):
+        order.reverse()
+        for j in order:
+            t0 = clock()
+            ctls[j].step(seqs[j][i])
+            lat[j, i] = clock() - t0
+    assert all(c.internal_errors == 0 for c in ctls)
+    return lat * 1e6
+
+
 def core_states(g: RoverGeometry, ss: list[ControllerSample]) -> list[RoverState]:
     """The one-sample states the controller hands the core, rebuilt from its telemetry (the suspension
     rates are its filtered estimates; ROVER telemetry mode records the body rates)."""
@@ -228,8 +280,19 @@ def main() -> None:
         floor = "ok" if mc <= FLOOR_US else "MISSED"
         print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
               f"{ps:6.1f}  shell's own {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
-    if args.baseline:
-        base = baseline_module(args.baseline)
+    base = baseline_module(args.baseline) if args.baseline else None
+    print("the shell alone: Controller.step with its core call replayed (results of a first pass); "
+          "median / p99, us")  # fmt: skip
+    for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
+        step, ss = samples(g, scen, args.n)
+        lat = shell_alone(g, base, step, ss)
+        row = [f"{float(np.median(a)):6.1f} / {float(np.percentile(a, 99)):6.1f}" for a in lat]
+        tail = ""
+        if base is not None:
+            ratio = np.median(lat[0]) / np.median(lat[1])
+            tail = f" | {args.baseline} {row[1]}  ratio of medians {ratio:.2f}"
+        print(f"[{scen}] today {row[0]}{tail}")
+    if base is not None:
         print(f"Controller.step, today's against {args.baseline}'s, alternated; median / p99, us")
         for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
             step, ss = samples(g, scen, args.n)

@@ -102,9 +102,12 @@ __all__ = [
 _NAN = math.nan
 _NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
 _NAN6_ARRAY = np.full(6, _NAN)
+_NAN6_ARRAY.flags.writeable = False  # RATE mode's wheel_pos_cmd, shared by every output
+_ALG_INT = {a: int(a) for a in Algorithm}
 _ZERO6 = (0.0,) * 6
 _FALSE6 = (False,) * 6
 _isfinite = math.isfinite
+_isinf = math.isinf
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -336,8 +339,12 @@ class Controller:
 
     # -------------------------------------------------------------- state
     def reset(self) -> None:
-        """Forget every cycle-to-cycle state (new drive)."""
-        P = self.params
+        """Forget every cycle-to-cycle state (new drive); reads ``params`` and ``geom`` again."""
+        P, g = self.params, self.geom  # read every cycle: kept as attributes
+        self._period, self._max_dt, self._tau = P.control_period, P.max_dt, P.rate_filter_tau
+        self._rate_lim, self._cm = g.rate_limit, 100.0 * g.R_w
+        self._pos_mode, self._world = P.control_mode == ControlMode.POS, P.telem_mode == TelemMode.WORLD
+        self._enabled, self._accel = P.trctl_enabled, P.max_wheel_accel
         self._cy = CycleRecord(
             control_mode=int(P.control_mode), telem_mode=int(P.telem_mode), variant=int(P.variant)
         )
@@ -507,8 +514,7 @@ class Controller:
             omega, self._rho_m = _fseq(s.omega, 3), _fseq(s.rho_dot, 2)
         cy.time, cy.beta, cy.rho, cy.steer, cy.current = t, beta, rho, steer, current
         cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw
-        P = self.params
-        if P.telem_mode == TelemMode.WORLD:
+        if self._world:
             cy.world_rates, cy.rover_rates = world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
         else:
             cy.world_rates, cy.rover_rates = (_NAN, _NAN, _NAN), omega
@@ -564,7 +570,7 @@ class Controller:
             self._faults.append("repeated or backward time")
             return False, False
         self._t_last = t
-        if t - t_last > self.params.max_dt:
+        if t - t_last > self._max_dt:
             self._faults.append(f"time gap {t - t_last:.3g} s")
             return True, True
         return True, False
@@ -585,7 +591,7 @@ class Controller:
             t_el = 0.0
         else:
             t_el = self._t_last - t0
-        el = self._cycles * self.params.control_period
+        el = self._cycles * self._period
         if t_el > el:
             el = t_el
         d = el - self._elapsed
@@ -599,33 +605,33 @@ class Controller:
         rho, rho_m = cy.rho, self._rho_m
         measured = (self._beta_m, rho_m[0], rho_m[1])
         angles = (cy.beta, rho[0], rho[1])
-        if math.isinf(measured[0]) or math.isinf(measured[1]) or math.isinf(measured[2]):
+        if _isinf(measured[0]) or _isinf(measured[1]) or _isinf(measured[2]):
             self._faults.append("infinite measured rate (the rate from the angles is used)")
-        tau, max_dt, lim_rate = self.params.rate_filter_tau, self.params.max_dt, self.geom.rate_limit
+        tau, max_dt, lim, lims = self._tau, self._max_dt, self._rate_lim, self._angle_limits
         est, last, last_t = self._rate_est, self._ang_last, self._ang_t  # updated in place
         out = [0.0, 0.0, 0.0]
         for j in (0, 1, 2):
             a, m = angles[j], measured[j]
-            valid = _isfinite(a) and abs(a) <= self._angle_limits[j]
-            if _isfinite(m):
-                if abs(m) <= lim_rate:
+            valid = -lims[j] <= a <= lims[j]  # false for NaN
+            if m - m == 0.0:  # finite: measured
+                if -lim <= m <= lim:
                     est[j] = m
                 out[j] = m  # beyond the limit: the core flags the sample
+            elif valid and dt_ok:
+                h = t - last_t[j]  # NaN before the first valid angle: every comparison false
+                if 0.0 < h <= max_dt:
+                    diff = (a - last[j]) / h
+                    if -lim <= diff <= lim:
+                        e = est[j]
+                        est[j] = out[j] = e + (h / (tau + h)) * (diff - e)
+                    else:
+                        out[j] = diff  # an angle jump: flagged by the core, kept out of the filter
+                else:
+                    if gap or h > max_dt:
+                        est[j] = 0.0
+                    out[j] = est[j]
             else:
-                r = est[j] if valid else _NAN
-                if valid and dt_ok:
-                    t0 = last_t[j]
-                    h = t - t0 if _isfinite(t0) else _NAN
-                    if 0.0 < h <= max_dt:
-                        diff = (a - last[j]) / h
-                        if abs(diff) <= lim_rate:
-                            est[j] += (h / (tau + h)) * (diff - est[j])
-                            r = est[j]
-                        else:
-                            r = diff  # an angle jump: flagged by the core, kept out of the filter
-                    elif gap or h > max_dt:
-                        est[j] = r = 0.0
-                out[j] = r
+                out[j] = est[j] if valid else _NAN
             if valid and dt_ok:
                 last[j], last_t[j] = a, t
         cy.beta_dot, cy.rho_dot_l, cy.rho_dot_r = out
@@ -633,15 +639,15 @@ class Controller:
     # ---- 4. odometry and POS targets
     def _integrate(self, d: float) -> None:
         """The previous command held over the clock increment ``d`` (at most ``max_dt`` of a gap)."""
-        if d > self.params.max_dt:
-            d = self.params.max_dt
+        if d > self._max_dt:
+            d = self._max_dt
         if d == 0.0:
             return
         ds = abs(self._xdot_prev) * d
         self.odometry += ds
         self._step_odo += ds
         self._step_heading += abs(self._wz_prev) * d
-        if self.params.control_mode == ControlMode.POS:
+        if self._pos_mode:
             prev = self._td_prev
             self._pos = [self._pos[i] + prev[i] * d for i in range(6)]
 
@@ -745,16 +751,20 @@ class Controller:
     def _command(self, cy: CycleRecord, res: SampleResult, state_ok: bool) -> Algorithm:
         """The wheel rates of a driven cycle into ``cy``: TRCTL's (or the planar ones), the wheelie
         correction on ADAPTIVE samples, the cap, the optional rate-of-change bound."""
-        P = self.params
         eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
-        good = self._eta_good
-        self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]  # a failed wheel holds
+        if True in cfail:  # a failed wheel holds its last good angle
+            good = self._eta_good
+            self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]
+        else:
+            self._eta_good = eta
+        td: Sequence[float]
+        rfail: Sequence[bool]
         if not self._step_planar:
             td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
             kx, kz, kw = res.xdot, res.zdot, res.omega_z
             limiting, adaptive = res.limiting_wheel, not res.fallback
         else:  # planar step: the step's planar rates (start_step); nothing of the rate solve can fail
-            td, rfail = list(self._ack), list(_FALSE6)
+            td, rfail = self._ack, _FALSE6
             kx, kw, limiting = self._planar_motion
             kz, adaptive = 0.0, False
         cap = self._step_cap
@@ -771,7 +781,7 @@ class Controller:
         # within the cap; conditionals cost a fifth of max/min calls (a NaN would go to +cap either way)
         td = [-cap if v < -cap else (v if v <= cap else cap) for v in td]
         limited = False
-        if P.max_wheel_accel > 0.0:
+        if self._accel > 0.0:
             td, xdot, zdot, wz, limited = self._limit_change(td, xdot, zdot, wz)
         self._td_prev, self._xdot_prev, self._zdot_prev, self._wz_prev = td, xdot, zdot, wz
         cy.eta, cy.contact_fail, cy.rate_fail = eta, cfail, rfail
@@ -799,8 +809,8 @@ class Controller:
         return r.theta_dot
 
     def _wheelie_step(
-        self, cy: CycleRecord, td: list[float], cap: float, correct: bool
-    ) -> tuple[list[float], list[bool], list[bool], float]:
+        self, cy: CycleRecord, td: Sequence[float], cap: float, correct: bool
+    ) -> tuple[Sequence[float], list[bool], list[bool], float]:
         """Wheelie detection (and, if ``correct``, suppression) in the internal frame
         (``trctl.control.wheelie``); rates back in the user frame, flags as ``[lm, lr, rm, rr]``."""
         g, w = self.geom, self._wheelie
@@ -860,15 +870,14 @@ class Controller:
     def _output(
         self, cy: CycleRecord, algorithm: Algorithm, active: bool, driving: bool, input_fault: bool
     ) -> ControllerOutput:
-        P = self.params
         td = cy.theta_dot
-        if P.control_mode == ControlMode.POS:
-            dt = P.control_period  # the target looks one period ahead
+        if self._pos_mode:
+            dt = self._period  # the target looks one period ahead
             pos = self._pos
             cy.wheel_pos = pos_out = [pos[i] + td[i] * dt for i in range(6)]
             pos_arr = np.array(pos_out)
         else:
-            cy.wheel_pos, pos_arr = _NAN6, _NAN6_ARRAY.copy()  # a copy: cheaper than np.full
+            cy.wheel_pos, pos_arr = _NAN6, _NAN6_ARRAY  # read-only, shared
         st = self._step
         if st is not None:
             cy.step_id, cy.radius, cy.direction = st.step_id, st.radius, st.direction
@@ -877,15 +886,15 @@ class Controller:
             cy.step_id, cy.radius, cy.direction = -1, _NAN, 0
             cy.step_length = cy.step_delta_heading = _NAN
         cy.step_elapsed, cy.cap, cy.odometry = self._elapsed, self._step_cap, self.odometry
-        cy.active, cy.algorithm, cy.fault_timeout = active, int(algorithm), self._fault_timeout
+        cy.active, cy.algorithm, cy.fault_timeout = active, _ALG_INT[algorithm], self._fault_timeout
         cy.steer_cmd = self._steer_cmd
         sr = cy.speed_ratio
         cy.speed_ratio = 1.0 if sr >= 1.0 else (sr if sr > 0.0 else 0.0)  # Table 1: within [0, 1]
-        cm = 100.0 * self.geom.R_w
+        cm = self._cm
         cy.rate_cm_s = [x * cm for x in td]
         return ControllerOutput(
-            np.array(td), self._steer_arr, pos_arr, algorithm, P.control_mode, active, driving, self._done,
-            self._fault_timeout, input_fault, "; ".join(self._faults), record(cy),
+            np.array(td), self._steer_arr, pos_arr, algorithm, self.params.control_mode, active, driving,
+            self._done, self._fault_timeout, input_fault, "; ".join(self._faults), record(cy),
         )  # fmt: skip
 
     def _stopped(self, s: object, fault: str) -> ControllerOutput:

@@ -85,10 +85,10 @@ class WheelieSuppressor:
         rho: Sequence[float],
         rho_dot: Sequence[float],
         current: Sequence[float],
-        theta_dot: list[float],
+        theta_dot: Sequence[float],
         cap: float,
         correct: bool = True,
-    ) -> tuple[list[float], list[bool], float]:
+    ) -> tuple[Sequence[float], list[bool], float]:
         """One control cycle, internal frame: bogie angles ``rho`` and rates ``rho_dot`` (left,
         right), the six drive ``current`` values (A), the six commanded rates ``theta_dot`` (rad/s),
         the wheel-rate ``cap``. ``correct`` false (a sample TRCTL does not drive adaptively) keeps
@@ -105,7 +105,8 @@ class WheelieSuppressor:
             return theta_dot, [False, False, False, False], 1.0
         on = p.enabled
         lifted = [False, False, False, False]
-        td = theta_dot
+        td: Sequence[float] = theta_dot
+        out: list[float] = []
         corrected = False
         for s in (0, 1):
             r, rd = rho[s], rho_dot[s]
@@ -127,12 +128,12 @@ class WheelieSuppressor:
             if not math.isfinite(delta) or delta == 0.0:
                 continue
             if not corrected:
-                td = list(td)  # the caller's list is never changed
-            nominal = td[other]
+                td = out = list(td)  # the caller's sequence is never changed
+            nominal = out[other]
             new = nominal + delta
             if nominal * new < 0.0:  # never reverse the wheel
                 new = 0.0
-            td[other] = new
+            out[other] = new
             corrected = True
         self.lifted = lifted
         f = 1.0
