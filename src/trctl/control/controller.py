@@ -394,6 +394,7 @@ class Controller:
         self._clock_restart(_NAN)
         self._step_odo = 0.0
         self._step_heading = 0.0
+        self._goal = 0.0  # |L| (|dh| for a turn in place) of the accepted step
         self._done = False
         self._fault_timeout = False
 
@@ -410,6 +411,7 @@ class Controller:
         check_steering(self.geom, cmd)
         p = planar_rates(self.geom, cmd)  # raises for an ICR on a wheel centre
         self._step, self._cmd, self._step_cap = step, cmd, cap
+        self._goal = abs(step.delta_heading) if step.is_turn_in_place else abs(step.length)
         self._step_reject = ""
         self._step_planar = planar_reason(self.geom, step, self.params)
         self._steer_cmd = p.psi.tolist()
@@ -605,11 +607,10 @@ class Controller:
         rho, rho_m = cy.rho, self._rho_m
         measured = (self._beta_m, rho_m[0], rho_m[1])
         angles = (cy.beta, rho[0], rho[1])
-        if _isinf(measured[0]) or _isinf(measured[1]) or _isinf(measured[2]):
-            self._faults.append("infinite measured rate (the rate from the angles is used)")
         tau, max_dt, lim, lims = self._tau, self._max_dt, self._rate_lim, self._angle_limits
         est, last, last_t = self._rate_est, self._ang_last, self._ang_t  # updated in place
         out = [0.0, 0.0, 0.0]
+        inf_flagged = False
         for j in (0, 1, 2):
             a, m = angles[j], measured[j]
             valid = -lims[j] <= a <= lims[j]  # false for NaN
@@ -617,7 +618,13 @@ class Controller:
                 if -lim <= m <= lim:
                     est[j] = m
                 out[j] = m  # beyond the limit: the core flags the sample
-            elif valid and dt_ok:
+            else:
+                if m == m and not inf_flagged:  # infinite (NaN means not measured)
+                    self._faults.append("infinite measured rate (the rate from the angles is used)")
+                    inf_flagged = True
+                if not (valid and dt_ok):
+                    out[j] = est[j] if valid else _NAN
+                    continue
                 h = t - last_t[j]  # NaN before the first valid angle: every comparison false
                 if 0.0 < h <= max_dt:
                     diff = (a - last[j]) / h
@@ -630,8 +637,8 @@ class Controller:
                     if gap or h > max_dt:
                         est[j] = 0.0
                     out[j] = est[j]
-            else:
-                out[j] = est[j] if valid else _NAN
+                last[j], last_t[j] = a, t
+                continue
             if valid and dt_ok:
                 last[j], last_t[j] = a, t
         cy.beta_dot, cy.rho_dot_l, cy.rho_dot_r = out
@@ -667,10 +674,7 @@ class Controller:
         st = self._step
         if st is None or self._cmd is None or self._done or self._fault_timeout:
             return False
-        if st.is_turn_in_place:
-            self._done = self._step_heading >= abs(st.delta_heading)
-        else:
-            self._done = self._step_odo >= abs(st.length)
+        self._done = (self._step_heading if st.length == 0.0 else self._step_odo) >= self._goal
         if self._done:
             return False
         if self._elapsed > self._timeout:
