@@ -7,11 +7,13 @@ median and 99th-percentile latency of one ``step`` and, as baselines measured in
 very states the controller built (read back from its telemetry), of the core call the step makes
 (``SampleSolver.solve``) and of the batch API at N = 1 (building a ``RoverState``, ``contact_angles``
 + ``wheel_rates``). They are timed sample by sample in alternation, so load on a shared machine hits
-them alike; step - solve is the shell's own cost (inputs, rate filter, wheelie, timeout, telemetry
-record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a
-(1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
-through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
-project machine. The load average is printed: the figures mean little on a busy machine.
+them alike; step - solve approximates the shell's own cost (inputs, rate filter, wheelie, timeout,
+telemetry record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a (1, 6) array
+against the controller's scalar twin, and replay throughput in samples/s (in memory, and through a
+Parquet file). Floor (issue 4): <= 100 us per step on the 2-core project machine; target (issue
+15): median <= 25 us with p99 <= 2x the median, the record included (each step builds its telemetry
+record); both are printed as ok / MISSED. The load average is printed: the figures mean little on a
+busy machine.
 
 ``--baseline REV`` also times the controller of git revision REV (``src/trctl/control/`` at REV, or
 ``src/trctl/controller.py`` before the layout move, run on today's core) beside today's, alternating
@@ -49,6 +51,7 @@ from trctl.io.logs import read_table, write_table  # noqa: E402
 from trctl.io.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
 
 FLOOR_US = 100.0
+TARGET_US = 25.0
 
 
 def samples(g: RoverGeometry, scenario: str, n: int) -> tuple[DriveStep, list[ControllerSample]]:
@@ -278,8 +281,10 @@ def main() -> None:
             (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls)
         )
         floor = "ok" if mc <= FLOOR_US else "MISSED"
+        target = "ok" if (mc <= TARGET_US and pc <= 2 * mc) else "MISSED"
         print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
-              f"{ps:6.1f}  shell's own {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
+              f"{ps:6.1f}  step - solve {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor}; target "
+              f"{TARGET_US:.0f} us, p99 <= 2x: {target})")  # fmt: skip
     base = baseline_module(args.baseline) if args.baseline else None
     print("the shell alone: Controller.step with its core call replayed (results of a first pass); "
           "median / p99, us")  # fmt: skip

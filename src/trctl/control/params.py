@@ -275,7 +275,15 @@ class TorqueFeedbackParams:
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """All parameters of ``trctl.Controller`` (module docstring for the TOML layout and defaults)."""
+    """All parameters of ``trctl.Controller`` (module docstring for the TOML layout, defaults, units).
+
+    ``trctl_enabled`` (false: planar driving), ``algorithm`` (adaptive / planar), ``control_mode``
+    (rate / pos), ``telem_mode`` (world / rover attitude rates), ``icr_middle_threshold`` (m, Sec. 3),
+    ``min_arc_length`` (m, Sec. 6), ``rate_filter_tau`` (s), ``max_dt`` (s, the longest interval that
+    is not a gap), ``control_period`` (s, the loop's period: the step clock counts cycles of it),
+    ``max_wheel_accel`` (rad/s^2, 0 off: the bound on a command's rate of change), ``wheelie``
+    (``WheelieParams``) and ``timeout`` (``TimeoutParams``). Every number is checked against its
+    plausibility range (``_SPEC``)."""
 
     trctl_enabled: bool = True
     algorithm: Algorithm = Algorithm.ADAPTIVE
