@@ -25,6 +25,7 @@ from trctl.control.params import (
     ControlMode,
     TelemMode,
     TimeoutParams,
+    TorqueFeedbackParams,
     WheelieParams,
 )
 from trctl.core.contact import input_valid
@@ -770,6 +771,7 @@ def _num_specs():
         ("controller", ControllerParams),
         ("wheelie", WheelieParams),
         ("timeout", TimeoutParams),
+        ("torque_feedback", TorqueFeedbackParams),
     ):
         for key, (kind, lo, lo_open, hi) in cls._SPEC.items():
             if kind == "num":

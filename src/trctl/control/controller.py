@@ -796,7 +796,7 @@ class Controller:
         return Algorithm.ADAPTIVE if adaptive else Algorithm.PLANAR
 
     def _torque_feedback(
-        self, cy: CycleRecord, td: list[float], eta: list[float], cap: float, apply: bool
+        self, cy: CycleRecord, td: Sequence[float], eta: list[float], cap: float, apply: bool
     ) -> list[float]:
         """The torque-feedback correction of TRCTL's rates (``trctl.control.torque_feedback``), its
         telemetry into ``cy``; only on adaptive samples with good inputs (``apply``)."""

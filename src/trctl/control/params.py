@@ -281,9 +281,11 @@ class ControllerParams:
     (rate / pos), ``telem_mode`` (world / rover attitude rates), ``icr_middle_threshold`` (m, Sec. 3),
     ``min_arc_length`` (m, Sec. 6), ``rate_filter_tau`` (s), ``max_dt`` (s, the longest interval that
     is not a gap), ``control_period`` (s, the loop's period: the step clock counts cycles of it),
-    ``max_wheel_accel`` (rad/s^2, 0 off: the bound on a command's rate of change), ``wheelie``
-    (``WheelieParams``) and ``timeout`` (``TimeoutParams``). Every number is checked against its
-    plausibility range (``_SPEC``)."""
+    ``max_wheel_accel`` (rad/s^2, 0 off: the bound on a command's rate of change), ``variant`` (trctl /
+    torque_feedback, Sec. 7.1), ``velocity_source`` (flat_ground eq 10 / measured), ``velocity_max_age``
+    (s, the oldest usable velocity fix), ``wheelie`` (``WheelieParams``), ``timeout``
+    (``TimeoutParams``) and ``torque_feedback`` (``TorqueFeedbackParams``). Every number is checked
+    against its plausibility range (``_SPEC``)."""
 
     trctl_enabled: bool = True
     algorithm: Algorithm = Algorithm.ADAPTIVE
