@@ -34,7 +34,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import fields, replace
+from dataclasses import fields
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -148,12 +148,21 @@ def baseline_module(rev: str):
     return mod
 
 
+def baseline_samples(base, ss: list[ControllerSample], bstep) -> list:
+    """The samples ``ss`` as the baseline's ``ControllerSample`` (the fields it has) with its step."""
+    names = {f.name for f in fields(base.ControllerSample)}
+    out = []
+    for s in ss:
+        kw = {f.name: getattr(s, f.name) for f in fields(s) if f.name in names}
+        out.append(base.ControllerSample(**{**kw, "step": bstep}))
+    return out
+
+
 def against_baseline(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:
     """(2, n) latencies, us: today's ``Controller.step`` and the baseline's on the same samples (the
     baseline's own DriveStep and ControllerSample classes), which one runs first alternating."""
     bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
-    bss = [base.ControllerSample(**{f.name: getattr(s, f.name) for f in fields(s)}) for s in ss]
-    bss = [replace(b, step=bstep) for b in bss]
+    bss = baseline_samples(base, ss, bstep)
     new, old = Controller(g), base.Controller(g)
     for s, b in zip(ss[:50], bss[:50], strict=True):
         new.step(s)
@@ -205,8 +214,7 @@ def shell_alone(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSamp
     if base is not None:
         bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
         ctls.append(base.Controller(g))
-        seqs.append([replace(base.ControllerSample(**{f.name: getattr(s, f.name) for f in fields(s)}),
-                             step=bstep) for s in ss])  # fmt: skip
+        seqs.append(baseline_samples(base, ss, bstep))
     reps = []
     for c, seq in zip(ctls, seqs, strict=True):
         r = Replayed(c._solver)

@@ -287,6 +287,12 @@ def scalar_speed_ratio(td: Sequence[float], ref: Sequence[float]) -> float:
     commanded against its planar direction counts negative), the slowest commanded wheel dropped (a
     zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.io.telemetry.speed_ratio`` (same sign, tie and zero rules; checked in tests)."""
+    if 0.0 not in ref:  # no zero planar speed (the usual case): a C-level pass per step
+        ratios = [a / b for a, b in zip(td, ref, strict=True)]
+        mags = list(map(abs, td))
+        del ratios[mags.index(min(mags))]  # the first of equally slow wheels, like a stable sort
+        ratios.sort()
+        return ratios[2]
     ratios = []
     slowest, s_min = 0, math.inf
     for i in range(6):  # indexing six items is cheaper than zip(..., strict=True)
@@ -344,7 +350,7 @@ class Controller:
         self._period, self._max_dt, self._tau = P.control_period, P.max_dt, P.rate_filter_tau
         self._rate_lim, self._cm = g.rate_limit, 100.0 * g.R_w
         self._pos_mode, self._world = P.control_mode == ControlMode.POS, P.telem_mode == TelemMode.WORLD
-        self._enabled, self._accel = P.trctl_enabled, P.max_wheel_accel
+        self._enabled, self._accel, self._control_mode = P.trctl_enabled, P.max_wheel_accel, P.control_mode
         self._cy = CycleRecord(
             control_mode=int(P.control_mode), telem_mode=int(P.telem_mode), variant=int(P.variant)
         )
@@ -480,7 +486,7 @@ class Controller:
             algorithm = self._command(cy, res, state_ok)
         else:
             algorithm = self._idle(cy)
-        active = self.params.trctl_enabled and driving
+        active = self._enabled and driving
         return self._output(cy, algorithm, active, driving, input_fault)
 
     # ---- 1. inputs
@@ -897,7 +903,7 @@ class Controller:
         cm = self._cm
         cy.rate_cm_s = [x * cm for x in td]
         return ControllerOutput(
-            np.array(td), self._steer_arr, pos_arr, algorithm, self.params.control_mode, active, driving,
+            np.array(td), self._steer_arr, pos_arr, algorithm, self._control_mode, active, driving,
             self._done, self._fault_timeout, input_fault, "; ".join(self._faults), record(cy),
         )  # fmt: skip
 
