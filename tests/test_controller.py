@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
 from trctl.control.controller import (
-    _BUILT,
     TELEMETRY_FIELDS,
     Controller,
     ControllerSample,
@@ -28,6 +27,7 @@ from trctl.control.params import (
     TorqueFeedbackParams,
     WheelieParams,
 )
+from trctl.control.record import RECORD_FIELDS
 from trctl.core.contact import input_valid
 from trctl.io.telemetry import FIELDS, records_to_columns, speed_ratio, stack_wheels
 
@@ -352,7 +352,7 @@ def test_record_has_every_schema_field_in_order_with_each_wheel_in_its_column():
     outs = drive(c, step, 5, **climbing_kw(CUR, step))
     names = [f.name for f in FIELDS]
     assert TELEMETRY_FIELDS == tuple(names) and all(list(o.telemetry) == names for o in outs)
-    assert set(_BUILT) == set(names)  # the controller fills every field: none is left at its default
+    assert set(RECORD_FIELDS) == set(names)  # the controller fills every field: none is left at its default
     cols = records_to_columns([o.telemetry for o in outs])
     assert cols["f_trctl_active"].dtype == bool and cols["limiting_wheel"].dtype == np.int64
     td = stack_wheels(cols, "f_theta_dot_cmd")

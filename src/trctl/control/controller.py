@@ -12,8 +12,12 @@ solver reports with the angles.
 A cycle is a fixed sequence of named steps (``Controller._cycle``): read the sample, advance the
 clock, estimate the suspension rates, integrate the held command, manage the drive step, solve,
 command (rates, wheelie, cap, the optional rate-of-change bound) and record. They pass their results
-through one ``CycleRecord`` (a slotted structure with a named attribute per quantity) from which the
-telemetry record is written by name (``RECORD_SCALARS``, ``RECORD_WHEELS``).
+through one ``CycleRecord`` (``trctl.control.record``: a slotted structure with a named attribute per
+quantity) from which the telemetry record is written by name (``RECORD_SCALARS``, ``RECORD_WHEELS``).
+The module's size (about 800 lines, half of them this docstring, the inputs and outputs and the
+per-step docstrings) is earned: the steps share one controller's state, and moving them apart would
+hand that state between modules on every 8 Hz cycle; the record, the drive step, the wheelie rule, the
+torque feedback and the velocity estimator live in their own modules.
 
 Modes and fallbacks, each flagged in the telemetry record (``docs/user-guide.md`` §3):
 
@@ -63,8 +67,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import chain
-from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -77,8 +79,16 @@ from ..core.rates import wheel_rates
 from ..core.rotations import world_rates
 from ..core.sample import SampleResult, SampleSolver
 from ..core.state import DriveCommand, RoverState
-from ..io.telemetry import FIELD_NAMES, RecordLayout, TelemetryRecord, empty_record, wheel_fields
+from ..io.telemetry import TelemetryRecord, empty_record, wheel_fields
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode, Variant, VelocitySource
+from .record import (
+    LAYOUT,
+    RECORD_SCALARS,
+    RECORD_WHEELS,
+    TELEMETRY_FIELDS,
+    CycleRecord,
+    record,
+)
 from .step import DriveStep, planar_reason, step_timeout
 from .torque_feedback import TorqueFeedback
 from .velocity import VelocityEstimator
@@ -167,118 +177,6 @@ class ControllerOutput:
     input_fault: bool
     fault: str
     telemetry: TelemetryRecord = field(repr=False)
-
-
-# ---------------------------------------------------------------------------------------------- record
-@dataclass(slots=True)
-class CycleRecord:
-    """Every quantity of one control cycle, by name: the steps of ``Controller._cycle`` write it and
-    ``record`` turns it into the telemetry record (``RECORD_SCALARS`` and ``RECORD_WHEELS`` name the
-    field each attribute fills). Per-wheel attributes hold six values in trctl's wheel order (LF, RF,
-    LM, RM, LR, RR); ``wheelie`` and ``lifted`` four, ``[lm, lr, rm, rr]``. One instance per
-    controller is rewritten every cycle (slotted and mutable: no allocation per cycle)."""
-
-    time: float = _NAN
-    step_id: int = -1
-    step_length: float = _NAN
-    step_delta_heading: float = _NAN
-    step_elapsed: float = 0.0
-    cap: float = _NAN
-    active: bool = False
-    algorithm: int = int(Algorithm.PLANAR)
-    control_mode: int = 0
-    telem_mode: int = 0
-    speed_ratio: float = 0.0
-    beta_dot: float = _NAN
-    rho_dot_l: float = _NAN
-    rho_dot_r: float = _NAN
-    wheelie: Sequence[bool] = (False,) * 4
-    lifted: Sequence[bool] = (False,) * 4
-    world_rates: Sequence[float] = (_NAN,) * 3
-    rover_rates: Sequence[float] = (_NAN,) * 3
-    eta: Sequence[float] = _ZERO6
-    theta_dot: Sequence[float] = _ZERO6
-    rate_cm_s: Sequence[float] = _ZERO6
-    ack_cm_s: Sequence[float] = _ZERO6
-    contact_fail: Sequence[bool] = _FALSE6
-    rate_fail: Sequence[bool] = _FALSE6
-    radius: float = _NAN
-    direction: int = 0
-    xdot: float = 0.0
-    zdot: float = 0.0
-    omega_z: float = 0.0
-    odometry: float = 0.0
-    limiting_wheel: int = -1
-    fault_timeout: bool = False
-    input_fault: bool = False
-    rate_change_limited: bool = False
-    roll: float = _NAN
-    pitch: float = _NAN
-    yaw: float = _NAN
-    beta: float = _NAN
-    rho: Sequence[float] = (_NAN, _NAN)
-    steer: Sequence[float] = _NAN6
-    steer_cmd: Sequence[float] = _ZERO6
-    current: Sequence[float] = _NAN6
-    wheel_pos: Sequence[float] = _NAN6
-    variant: int = 0
-    velocity_source: int = 0
-    tf_fail: bool = False
-    torque_desired: Sequence[float] = _NAN6
-    torque_measured: Sequence[float] = _NAN6
-    torque_correction: Sequence[float] = _ZERO6
-    stalled: Sequence[bool] = _FALSE6
-
-
-#: Telemetry field -> the ``CycleRecord`` attribute (a scalar) that fills it.
-RECORD_SCALARS: dict[str, str] = {
-    "time": "time", "step_id": "step_id", "step_length": "step_length",
-    "step_delta_heading": "step_delta_heading", "step_elapsed": "step_elapsed", "theta_dot_cap": "cap",
-    "f_trctl_active": "active", "f_trctl_algorithm": "algorithm", "f_trctl_control_mode": "control_mode",
-    "f_trctl_telem_mode": "telem_mode", "f_trctl_speed_ratio": "speed_ratio",
-    "f_differential_rate": "beta_dot", "f_bogie_l_rate": "rho_dot_l", "f_bogie_r_rate": "rho_dot_r",
-    "cmd_radius": "radius", "cmd_direction": "direction", "xdot_cmd": "xdot", "zdot_cmd": "zdot",
-    "omega_z_cmd": "omega_z", "odometry": "odometry", "limiting_wheel": "limiting_wheel",
-    "f_fault_timeout": "fault_timeout", "f_input_fault": "input_fault",
-    "rate_change_limited": "rate_change_limited", "roll": "roll", "pitch": "pitch", "yaw": "yaw",
-    "differential": "beta", "f_trctl_variant": "variant", "f_velocity_source": "velocity_source",
-    "f_torque_feedback_fail": "tf_fail",
-}  # fmt: skip
-
-_GROUPS: dict[tuple[str, ...], str] = {
-    ("f_wheelie_lm", "f_wheelie_lr", "f_wheelie_rm", "f_wheelie_rr"): "wheelie",
-    ("wheel_lifted_lm", "wheel_lifted_lr", "wheel_lifted_rm", "wheel_lifted_rr"): "lifted",
-    ("f_world_x_rate", "f_world_y_rate", "f_world_z_rate"): "world_rates",
-    ("f_rover_x_rate", "f_rover_y_rate", "f_rover_z_rate"): "rover_rates",
-    ("bogie_l", "bogie_r"): "rho",
-}
-
-#: Per-wheel telemetry prefix -> the ``CycleRecord`` attribute holding its six values (trctl order).
-RECORD_WHEELS: dict[str, str] = {
-    "f_contact_angle": "eta", "f_theta_dot_cmd": "theta_dot", "f_wheel_rate_cmd": "rate_cm_s",
-    "f_wheel_rate_ack": "ack_cm_s", "f_contact_fail": "contact_fail", "f_rate_fail": "rate_fail",
-    "steer": "steer", "steer_cmd": "steer_cmd", "current": "current", "wheel_pos_cmd": "wheel_pos",
-    "f_torque_desired": "torque_desired", "f_torque_measured": "torque_measured",
-    "f_torque_correction": "torque_correction", "wheel_stalled": "stalled",
-}  # fmt: skip
-
-_SCALAR_KEYS = tuple(RECORD_SCALARS)
-_GROUP_KEYS = (*_GROUPS, *map(wheel_fields, RECORD_WHEELS))
-_RECORD_GET = attrgetter(*RECORD_SCALARS.values(), *_GROUPS.values(), *RECORD_WHEELS.values())
-
-#: Every key of a telemetry record, in order: the names of ``trctl.io.telemetry.FIELDS`` (the one schema).
-TELEMETRY_FIELDS: tuple[str, ...] = FIELD_NAMES
-
-#: The fields ``record`` fills, in the order of its values (all of the schema: ``RecordLayout`` checks).
-_BUILT: tuple[str, ...] = (*_SCALAR_KEYS, *chain.from_iterable(_GROUP_KEYS))
-_LAYOUT = RecordLayout((*_SCALAR_KEYS, *_GROUP_KEYS))
-
-
-def record(cy: CycleRecord) -> TelemetryRecord:
-    """The telemetry record of cycle ``cy``: each field from its named attribute (``RECORD_SCALARS``,
-    ``RECORD_WHEELS``), the attributes' values in one tuple in ``_LAYOUT`` order (cheaper at 8 Hz
-    than a 100-key dict). The controller replaces, never changes, the sequences it records."""
-    return TelemetryRecord(_RECORD_GET(cy), _LAYOUT)
 
 
 # ---------------------------------------------------------------------------------------------- helpers
@@ -926,5 +824,5 @@ class Controller:
             theta_dot=np.zeros(6), steer_cmd=np.array(self._steer_cmd), wheel_pos_cmd=np.full(6, _NAN),
             algorithm=Algorithm.PLANAR, control_mode=self.params.control_mode, active=False, driving=False,
             step_done=self._done, fault_timeout=self._fault_timeout, input_fault=True, fault=fault,
-            telemetry=_LAYOUT.record(rec),
+            telemetry=LAYOUT.record(rec),
         )  # fmt: skip
