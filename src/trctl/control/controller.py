@@ -14,8 +14,8 @@ clock, estimate the suspension rates, integrate the held command, manage the dri
 command (rates, wheelie, cap, the optional rate-of-change bound) and record. They pass their results
 through one ``CycleRecord`` (``trctl.control.record``: a slotted structure with a named attribute per
 quantity) from which the telemetry record is written by name (``RECORD_SCALARS``, ``RECORD_WHEELS``).
-The module's size (about 800 lines, much of them docstrings of the inputs, the outputs and the
-per-step docstrings) is earned: the steps share one controller's state, and moving them apart would
+The module's size (about 800 lines, much of it the docstrings of the inputs, the outputs and
+each step) is earned: the steps share one controller's state, and moving them apart would
 hand that state between modules on every 8 Hz cycle; the record, the drive step, the wheelie rule, the
 torque feedback and the velocity estimator live in their own modules.
 
