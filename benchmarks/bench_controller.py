@@ -7,15 +7,21 @@ median and 99th-percentile latency of one ``step`` and, as baselines measured in
 very states the controller built (read back from its telemetry), of the core call the step makes
 (``SampleSolver.solve``) and of the batch API at N = 1 (building a ``RoverState``, ``contact_angles``
 + ``wheel_rates``). They are timed sample by sample in alternation, so load on a shared machine hits
-them alike; step - solve is the shell's own cost (inputs, rate filter, wheelie, timeout, telemetry
-record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a
-(1, 6) array against the controller's scalar twin, and replay throughput in samples/s (in memory, and
-through a Parquet file). Floor (issue 4): <= 100 us per step on the 2-core
-project machine. The load average is printed: the figures mean little on a busy machine.
+them alike; step - solve approximates the shell's own cost (inputs, rate filter, wheelie, timeout,
+telemetry record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a (1, 6) array
+against the controller's scalar twin, and replay throughput in samples/s (in memory, and through a
+Parquet file). Floor (issue 4): <= 100 us per step on the 2-core project machine; target (issue
+15): median <= 25 us with p99 <= 2x the median, the record included (each step builds its telemetry
+record); both are printed as ok / MISSED. The load average is printed: the figures mean little on a
+busy machine.
 
-``--baseline REV`` also times the controller of git revision REV (``src/trctl/controller.py`` at REV,
-run on today's core) beside today's, alternating which goes first sample by sample, and prints the
-median and p99 of both and their ratio: a before/after of the shell measured in the same run.
+``--baseline REV`` also times the controller of git revision REV (``src/trctl/control/`` at REV, or
+``src/trctl/controller.py`` before the layout move, run on today's core) beside today's, alternating
+which goes first sample by sample, and prints the median and p99 of both and their ratio: a
+before/after measured in the same run. "The shell alone" times ``step`` with its core call replaced
+by a replay of the results the real call gave on a first pass (``Replayed``), for today's controller
+and the baseline's: the shell's own cost in context (step - solve above also charges the shell with
+the cache misses the solver suffers between Python cycles).
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import fields, replace
+from dataclasses import fields
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -45,6 +51,7 @@ from trctl.io.logs import read_table, write_table  # noqa: E402
 from trctl.io.telemetry import records_to_columns, speed_ratio, stack_wheels  # noqa: E402
 
 FLOOR_US = 100.0
+TARGET_US = 25.0
 
 
 def samples(g: RoverGeometry, scenario: str, n: int) -> tuple[DriveStep, list[ControllerSample]]:
@@ -141,12 +148,21 @@ def baseline_module(rev: str):
     return mod
 
 
+def baseline_samples(base, ss: list[ControllerSample], bstep) -> list:
+    """The samples ``ss`` as the baseline's ``ControllerSample`` (the fields it has) with its step."""
+    names = {f.name for f in fields(base.ControllerSample)}
+    out = []
+    for s in ss:
+        kw = {f.name: getattr(s, f.name) for f in fields(s) if f.name in names}
+        out.append(base.ControllerSample(**{**kw, "step": bstep}))
+    return out
+
+
 def against_baseline(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:
     """(2, n) latencies, us: today's ``Controller.step`` and the baseline's on the same samples (the
     baseline's own DriveStep and ControllerSample classes), which one runs first alternating."""
     bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
-    bss = [base.ControllerSample(**{f.name: getattr(s, f.name) for f in fields(s)}) for s in ss]
-    bss = [replace(b, step=bstep) for b in bss]
+    bss = baseline_samples(base, ss, bstep)
     new, old = Controller(g), base.Controller(g)
     for s, b in zip(ss[:50], bss[:50], strict=True):
         new.step(s)
@@ -171,6 +187,53 @@ def against_baseline(g: RoverGeometry, base, step: DriveStep, ss: list[Controlle
             t2 = clock()
             lat[:, i] = t2 - t1, t1 - t0
     assert new.internal_errors == old.internal_errors == 0
+    return lat * 1e6
+
+
+class Replayed:
+    """A stand-in for a controller's ``SampleSolver``: records the results of the real one on a first
+    pass, then returns them call by call, so a timed pass measures the shell alone, in context."""
+
+    def __init__(self, solver: SampleSolver) -> None:
+        self.real, self.results, self.k, self.recording = solver, [], 0, True
+
+    def solve(self, *a, **kw):
+        if self.recording:
+            r = self.real.solve(*a, **kw)
+            self.results.append(r)
+            return r
+        r = self.results[self.k]
+        self.k += 1
+        return r
+
+
+def shell_alone(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:
+    """(1 or 2, n) latencies, us, of ``Controller.step`` (today's, and the baseline's if ``base``) with
+    the core call replayed (``Replayed``): the shell's own cost, alternated sample by sample."""
+    ctls, seqs = [Controller(g)], [ss]
+    if base is not None:
+        bstep = base.DriveStep(step.length, step.delta_heading, step.step_id)
+        ctls.append(base.Controller(g))
+        seqs.append(baseline_samples(base, ss, bstep))
+    reps = []
+    for c, seq in zip(ctls, seqs, strict=True):
+        r = Replayed(c._solver)
+        c._solver = r
+        for s in seq:
+            c.step(s)
+        c.reset()
+        r.recording = False
+        reps.append(r)
+    lat = np.empty((len(ctls), len(ss)))
+    clock = time.perf_counter
+    order = list(range(len(ctls)))
+    for i in range(len(ss)):
+        order.reverse()
+        for j in order:
+            t0 = clock()
+            ctls[j].step(seqs[j][i])
+            lat[j, i] = clock() - t0
+    assert all(c.internal_errors == 0 for c in ctls)
     return lat * 1e6
 
 
@@ -226,10 +289,23 @@ def main() -> None:
             (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls)
         )
         floor = "ok" if mc <= FLOOR_US else "MISSED"
+        target = "ok" if (mc <= TARGET_US and pc <= 2 * mc) else "MISSED"
         print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
-              f"{ps:6.1f}  shell's own {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor})")  # fmt: skip
-    if args.baseline:
-        base = baseline_module(args.baseline)
+              f"{ps:6.1f}  step - solve {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor}; target "
+              f"{TARGET_US:.0f} us, p99 <= 2x: {target})")  # fmt: skip
+    base = baseline_module(args.baseline) if args.baseline else None
+    print("the shell alone: Controller.step with its core call replayed (results of a first pass); "
+          "median / p99, us")  # fmt: skip
+    for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
+        step, ss = samples(g, scen, args.n)
+        lat = shell_alone(g, base, step, ss)
+        row = [f"{float(np.median(a)):6.1f} / {float(np.percentile(a, 99)):6.1f}" for a in lat]
+        tail = ""
+        if base is not None:
+            ratio = np.median(lat[0]) / np.median(lat[1])
+            tail = f" | {args.baseline} {row[1]}  ratio of medians {ratio:.2f}"
+        print(f"[{scen}] today {row[0]}{tail}")
+    if base is not None:
         print(f"Controller.step, today's against {args.baseline}'s, alternated; median / p99, us")
         for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
             step, ss = samples(g, scen, args.n)

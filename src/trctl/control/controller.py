@@ -12,8 +12,12 @@ solver reports with the angles.
 A cycle is a fixed sequence of named steps (``Controller._cycle``): read the sample, advance the
 clock, estimate the suspension rates, integrate the held command, manage the drive step, solve,
 command (rates, wheelie, cap, the optional rate-of-change bound) and record. They pass their results
-through one ``CycleRecord`` (a slotted structure with a named attribute per quantity) from which the
-telemetry record is written by name (``RECORD_SCALARS``, ``RECORD_WHEELS``).
+through one ``CycleRecord`` (``trctl.control.record``: a slotted structure with a named attribute per
+quantity) from which the telemetry record is written by name (``RECORD_SCALARS``, ``RECORD_WHEELS``).
+The module's size (about 800 lines, much of it the docstrings of the inputs, the outputs and
+each step) is earned: the steps share one controller's state, and moving them apart would
+hand that state between modules on every 8 Hz cycle; the record, the drive step, the wheelie rule, the
+torque feedback and the velocity estimator live in their own modules.
 
 Modes and fallbacks, each flagged in the telemetry record (``docs/user-guide.md`` §3):
 
@@ -63,8 +67,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import chain
-from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -77,8 +79,16 @@ from ..core.rates import wheel_rates
 from ..core.rotations import world_rates
 from ..core.sample import SampleResult, SampleSolver
 from ..core.state import DriveCommand, RoverState
-from ..io.telemetry import FIELD_NAMES, RecordLayout, TelemetryRecord, empty_record, wheel_fields
+from ..io.telemetry import TelemetryRecord, empty_record, wheel_fields
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode, Variant, VelocitySource
+from .record import (
+    LAYOUT,
+    RECORD_SCALARS,
+    RECORD_WHEELS,
+    TELEMETRY_FIELDS,
+    CycleRecord,
+    record,
+)
 from .step import DriveStep, planar_reason, step_timeout
 from .torque_feedback import TorqueFeedback
 from .velocity import VelocityEstimator
@@ -101,9 +111,13 @@ __all__ = [
 
 _NAN = math.nan
 _NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
+_NAN6_ARRAY = np.full(6, _NAN)
+_NAN6_ARRAY.flags.writeable = False  # RATE mode's wheel_pos_cmd, shared by every output
+_ALG_INT = {a: int(a) for a in Algorithm}
 _ZERO6 = (0.0,) * 6
 _FALSE6 = (False,) * 6
 _isfinite = math.isfinite
+_isinf = math.isinf
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -165,134 +179,30 @@ class ControllerOutput:
     telemetry: TelemetryRecord = field(repr=False)
 
 
-# ---------------------------------------------------------------------------------------------- record
-@dataclass(slots=True)
-class CycleRecord:
-    """Every quantity of one control cycle, by name: the steps of ``Controller._cycle`` write it and
-    ``record`` turns it into the telemetry record (``RECORD_SCALARS`` and ``RECORD_WHEELS`` name the
-    field each attribute fills). Per-wheel attributes hold six values in trctl's wheel order (LF, RF,
-    LM, RM, LR, RR); ``wheelie`` and ``lifted`` four, ``[lm, lr, rm, rr]``. One instance per
-    controller is rewritten every cycle (slotted and mutable: no allocation per cycle)."""
-
-    time: float = _NAN
-    step_id: int = -1
-    step_length: float = _NAN
-    step_delta_heading: float = _NAN
-    step_elapsed: float = 0.0
-    cap: float = _NAN
-    active: bool = False
-    algorithm: int = int(Algorithm.PLANAR)
-    control_mode: int = 0
-    telem_mode: int = 0
-    speed_ratio: float = 0.0
-    beta_dot: float = _NAN
-    rho_dot_l: float = _NAN
-    rho_dot_r: float = _NAN
-    wheelie: Sequence[bool] = (False,) * 4
-    lifted: Sequence[bool] = (False,) * 4
-    world_rates: Sequence[float] = (_NAN,) * 3
-    rover_rates: Sequence[float] = (_NAN,) * 3
-    eta: Sequence[float] = _ZERO6
-    theta_dot: Sequence[float] = _ZERO6
-    rate_cm_s: Sequence[float] = _ZERO6
-    ack_cm_s: Sequence[float] = _ZERO6
-    contact_fail: Sequence[bool] = _FALSE6
-    rate_fail: Sequence[bool] = _FALSE6
-    radius: float = _NAN
-    direction: int = 0
-    xdot: float = 0.0
-    zdot: float = 0.0
-    omega_z: float = 0.0
-    odometry: float = 0.0
-    limiting_wheel: int = -1
-    fault_timeout: bool = False
-    input_fault: bool = False
-    rate_change_limited: bool = False
-    roll: float = _NAN
-    pitch: float = _NAN
-    yaw: float = _NAN
-    beta: float = _NAN
-    rho: Sequence[float] = (_NAN, _NAN)
-    steer: Sequence[float] = _NAN6
-    steer_cmd: Sequence[float] = _ZERO6
-    current: Sequence[float] = _NAN6
-    wheel_pos: Sequence[float] = _NAN6
-    variant: int = 0
-    velocity_source: int = 0
-    tf_fail: bool = False
-    torque_desired: Sequence[float] = _NAN6
-    torque_measured: Sequence[float] = _NAN6
-    torque_correction: Sequence[float] = _ZERO6
-    stalled: Sequence[bool] = _FALSE6
-
-
-#: Telemetry field -> the ``CycleRecord`` attribute (a scalar) that fills it.
-RECORD_SCALARS: dict[str, str] = {
-    "time": "time", "step_id": "step_id", "step_length": "step_length",
-    "step_delta_heading": "step_delta_heading", "step_elapsed": "step_elapsed", "theta_dot_cap": "cap",
-    "f_trctl_active": "active", "f_trctl_algorithm": "algorithm", "f_trctl_control_mode": "control_mode",
-    "f_trctl_telem_mode": "telem_mode", "f_trctl_speed_ratio": "speed_ratio",
-    "f_differential_rate": "beta_dot", "f_bogie_l_rate": "rho_dot_l", "f_bogie_r_rate": "rho_dot_r",
-    "cmd_radius": "radius", "cmd_direction": "direction", "xdot_cmd": "xdot", "zdot_cmd": "zdot",
-    "omega_z_cmd": "omega_z", "odometry": "odometry", "limiting_wheel": "limiting_wheel",
-    "f_fault_timeout": "fault_timeout", "f_input_fault": "input_fault",
-    "rate_change_limited": "rate_change_limited", "roll": "roll", "pitch": "pitch", "yaw": "yaw",
-    "differential": "beta", "f_trctl_variant": "variant", "f_velocity_source": "velocity_source",
-    "f_torque_feedback_fail": "tf_fail",
-}  # fmt: skip
-
-_GROUPS: dict[tuple[str, ...], str] = {
-    ("f_wheelie_lm", "f_wheelie_lr", "f_wheelie_rm", "f_wheelie_rr"): "wheelie",
-    ("wheel_lifted_lm", "wheel_lifted_lr", "wheel_lifted_rm", "wheel_lifted_rr"): "lifted",
-    ("f_world_x_rate", "f_world_y_rate", "f_world_z_rate"): "world_rates",
-    ("f_rover_x_rate", "f_rover_y_rate", "f_rover_z_rate"): "rover_rates",
-    ("bogie_l", "bogie_r"): "rho",
-}
-
-#: Per-wheel telemetry prefix -> the ``CycleRecord`` attribute holding its six values (trctl order).
-RECORD_WHEELS: dict[str, str] = {
-    "f_contact_angle": "eta", "f_theta_dot_cmd": "theta_dot", "f_wheel_rate_cmd": "rate_cm_s",
-    "f_wheel_rate_ack": "ack_cm_s", "f_contact_fail": "contact_fail", "f_rate_fail": "rate_fail",
-    "steer": "steer", "steer_cmd": "steer_cmd", "current": "current", "wheel_pos_cmd": "wheel_pos",
-    "f_torque_desired": "torque_desired", "f_torque_measured": "torque_measured",
-    "f_torque_correction": "torque_correction", "wheel_stalled": "stalled",
-}  # fmt: skip
-
-_SCALAR_KEYS = tuple(RECORD_SCALARS)
-_SCALAR_GET = attrgetter(*RECORD_SCALARS.values())
-_SEQ_KEYS = (*chain.from_iterable(_GROUPS), *chain.from_iterable(map(wheel_fields, RECORD_WHEELS)))
-_SEQ_GET = attrgetter(*_GROUPS.values(), *RECORD_WHEELS.values())
-
-#: Every key of a telemetry record, in order: the names of ``trctl.io.telemetry.FIELDS`` (the one schema).
-TELEMETRY_FIELDS: tuple[str, ...] = FIELD_NAMES
-
-#: The fields ``record`` fills, in the order of its values (all of the schema: ``RecordLayout`` checks).
-_BUILT: tuple[str, ...] = (*_SCALAR_KEYS, *_SEQ_KEYS)
-_LAYOUT = RecordLayout(_BUILT)
-
-
-def record(cy: CycleRecord) -> TelemetryRecord:
-    """The telemetry record of cycle ``cy``: each field from its named attribute (``RECORD_SCALARS``,
-    ``RECORD_WHEELS``), one tuple in ``_LAYOUT`` order (cheaper at 8 Hz than a 100-key dict)."""
-    return TelemetryRecord((*_SCALAR_GET(cy), *chain.from_iterable(_SEQ_GET(cy))), _LAYOUT)
-
-
 # ---------------------------------------------------------------------------------------------- helpers
 def scalar_speed_ratio(td: Sequence[float], ref: Sequence[float]) -> float:
     """Sec. 4.3 for one sample, unclipped: per wheel commanded ``td`` / planar ``ref``, signed (a wheel
     commanded against its planar direction counts negative), the slowest commanded wheel dropped (a
     zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.io.telemetry.speed_ratio`` (same sign, tie and zero rules; checked in tests)."""
-    slowness, ratios = [], []
+    if 0.0 not in ref:  # no zero planar speed (the usual case): a C-level pass per step
+        ratios = [a / b for a, b in zip(td, ref, strict=True)]
+        mags = list(map(abs, td))
+        del ratios[mags.index(min(mags))]  # the first of equally slow wheels, like a stable sort
+        ratios.sort()
+        return ratios[2]
+    ratios = []
+    slowest, s_min = 0, math.inf
     for i in range(6):  # indexing six items is cheaper than zip(..., strict=True)
         a, b = td[i], ref[i]
         if b == 0.0:
-            slowness.append(-1.0)
-            ratios.append(1.0 if a == 0.0 else math.inf)
+            s, r = -1.0, (1.0 if a == 0.0 else math.inf)
         else:
-            slowness.append(abs(a))
-            ratios.append(a / b)
-    del ratios[slowness.index(min(slowness))]  # the first of equally slow wheels, like a stable sort
+            s, r = (a if a >= 0.0 else -a), a / b
+        if s < s_min:  # the first of equally slow wheels, like a stable sort
+            slowest, s_min = i, s
+        ratios.append(r)
+    del ratios[slowest]
     ratios.sort()
     return ratios[2]
 
@@ -333,8 +243,12 @@ class Controller:
 
     # -------------------------------------------------------------- state
     def reset(self) -> None:
-        """Forget every cycle-to-cycle state (new drive)."""
-        P = self.params
+        """Forget every cycle-to-cycle state (new drive); reads ``params`` and ``geom`` again."""
+        P, g = self.params, self.geom  # read every cycle: kept as attributes
+        self._period, self._max_dt, self._tau = P.control_period, P.max_dt, P.rate_filter_tau
+        self._rate_lim, self._cm = g.rate_limit, 100.0 * g.R_w
+        self._pos_mode, self._world = P.control_mode == ControlMode.POS, P.telem_mode == TelemMode.WORLD
+        self._enabled, self._accel, self._control_mode = P.trctl_enabled, P.max_wheel_accel, P.control_mode
         self._cy = CycleRecord(
             control_mode=int(P.control_mode), telem_mode=int(P.telem_mode), variant=int(P.variant)
         )
@@ -384,6 +298,7 @@ class Controller:
         self._clock_restart(_NAN)
         self._step_odo = 0.0
         self._step_heading = 0.0
+        self._goal = 0.0  # |L| (|dh| for a turn in place) of the accepted step
         self._done = False
         self._fault_timeout = False
 
@@ -400,6 +315,7 @@ class Controller:
         check_steering(self.geom, cmd)
         p = planar_rates(self.geom, cmd)  # raises for an ICR on a wheel centre
         self._step, self._cmd, self._step_cap = step, cmd, cap
+        self._goal = abs(step.delta_heading) if step.is_turn_in_place else abs(step.length)
         self._step_reject = ""
         self._step_planar = planar_reason(self.geom, step, self.params)
         self._steer_cmd = p.psi.tolist()
@@ -454,7 +370,7 @@ class Controller:
         if self._vel is not None:
             self._measured_velocity(s, t)
         self._stall_check(s, cy)
-        self._suspension_rates(s, cy, t, dt_ok, gap)
+        self._suspension_rates(cy, t, dt_ok, gap)
         self._integrate(self._clock_tick(t, dt_ok))
         driving = self._manage_step(s.step)
         res = self._solve(cy, driving)
@@ -468,21 +384,43 @@ class Controller:
             algorithm = self._command(cy, res, state_ok)
         else:
             algorithm = self._idle(cy)
-        active = self.params.trctl_enabled and driving
+        active = self._enabled and driving
         return self._output(cy, algorithm, active, driving, input_fault)
 
     # ---- 1. inputs
     def _read(self, s: ControllerSample, cy: CycleRecord) -> float:
         """The sample's values as floats in ``cy`` (malformed ones NaN, flagged); returns the time."""
-        cy.time = t = _f(s.time)
-        cy.rho = _fseq(s.rho, 2)
-        cy.steer = _fseq(s.steer, 6)
-        cy.current = current = _fseq(s.current, 6)
-        cy.beta = _f(s.beta)
-        cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw = _f(s.roll), _f(s.pitch), _f(s.yaw)
-        omega = _fseq(s.omega, 3)
-        P = self.params
-        if P.telem_mode == TelemMode.WORLD:
+        try:  # the well-formed sample in one go; any malformed field takes the field-by-field path
+            t, beta, roll, pitch, yaw = (
+                float(s.time),
+                float(s.beta),
+                float(s.roll),
+                float(s.pitch),
+                float(s.yaw),
+            )
+            self._beta_m = float(s.beta_dot)
+            rho, steer, current = (
+                list(map(float, s.rho)),
+                list(map(float, s.steer)),
+                list(map(float, s.current)),
+            )
+            omega, self._rho_m = list(map(float, s.omega)), list(map(float, s.rho_dot))
+            if (
+                len(rho) != 2
+                or len(self._rho_m) != 2
+                or len(steer) != 6
+                or len(current) != 6
+                or len(omega) != 3
+            ):
+                raise ValueError("shape")
+        except (TypeError, ValueError, OverflowError):
+            t, beta, roll, pitch, yaw = _f(s.time), _f(s.beta), _f(s.roll), _f(s.pitch), _f(s.yaw)
+            self._beta_m = _f(s.beta_dot)
+            rho, steer, current = _fseq(s.rho, 2), _fseq(s.steer, 6), _fseq(s.current, 6)
+            omega, self._rho_m = _fseq(s.omega, 3), _fseq(s.rho_dot, 2)
+        cy.time, cy.beta, cy.rho, cy.steer, cy.current = t, beta, rho, steer, current
+        cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw
+        if self._world:
             cy.world_rates, cy.rover_rates = world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
         else:
             cy.world_rates, cy.rover_rates = (_NAN, _NAN, _NAN), omega
@@ -538,7 +476,7 @@ class Controller:
             self._faults.append("repeated or backward time")
             return False, False
         self._t_last = t
-        if t - t_last > self.params.max_dt:
+        if t - t_last > self._max_dt:
             self._faults.append(f"time gap {t - t_last:.3g} s")
             return True, True
         return True, False
@@ -559,7 +497,7 @@ class Controller:
             t_el = 0.0
         else:
             t_el = self._t_last - t0
-        el = self._cycles * self.params.control_period
+        el = self._cycles * self._period
         if t_el > el:
             el = t_el
         d = el - self._elapsed
@@ -567,42 +505,44 @@ class Controller:
         return d
 
     # ---- 3. suspension rates
-    def _suspension_rates(
-        self, s: ControllerSample, cy: CycleRecord, t: float, dt_ok: bool, gap: bool
-    ) -> None:
+    def _suspension_rates(self, cy: CycleRecord, t: float, dt_ok: bool, gap: bool) -> None:
         """Suspension rates into ``cy``: measured where finite, else the filtered backward difference
         of the angles (module docstring: nothing beyond the rate limit enters the filter's state)."""
-        rho = cy.rho
-        rho_m = _fseq(s.rho_dot, 2)
-        measured = (_f(s.beta_dot), rho_m[0], rho_m[1])
+        rho, rho_m = cy.rho, self._rho_m
+        measured = (self._beta_m, rho_m[0], rho_m[1])
         angles = (cy.beta, rho[0], rho[1])
-        if math.isinf(measured[0]) or math.isinf(measured[1]) or math.isinf(measured[2]):
-            self._faults.append("infinite measured rate (the rate from the angles is used)")
-        tau, max_dt, lim_rate = self.params.rate_filter_tau, self.params.max_dt, self.geom.rate_limit
+        tau, max_dt, lim, lims = self._tau, self._max_dt, self._rate_lim, self._angle_limits
         est, last, last_t = self._rate_est, self._ang_last, self._ang_t  # updated in place
         out = [0.0, 0.0, 0.0]
+        inf_flagged = False
         for j in (0, 1, 2):
             a, m = angles[j], measured[j]
-            valid = _isfinite(a) and abs(a) <= self._angle_limits[j]
-            if _isfinite(m):
-                if abs(m) <= lim_rate:
+            valid = -lims[j] <= a <= lims[j]  # false for NaN
+            if m - m == 0.0:  # finite: measured
+                if -lim <= m <= lim:
                     est[j] = m
                 out[j] = m  # beyond the limit: the core flags the sample
             else:
-                r = est[j] if valid else _NAN
-                if valid and dt_ok:
-                    t0 = last_t[j]
-                    h = t - t0 if _isfinite(t0) else _NAN
-                    if 0.0 < h <= max_dt:
-                        diff = (a - last[j]) / h
-                        if abs(diff) <= lim_rate:
-                            est[j] += (h / (tau + h)) * (diff - est[j])
-                            r = est[j]
-                        else:
-                            r = diff  # an angle jump: flagged by the core, kept out of the filter
-                    elif gap or h > max_dt:
-                        est[j] = r = 0.0
-                out[j] = r
+                if m == m and not inf_flagged:  # infinite (NaN means not measured)
+                    self._faults.append("infinite measured rate (the rate from the angles is used)")
+                    inf_flagged = True
+                if not (valid and dt_ok):
+                    out[j] = est[j] if valid else _NAN
+                    continue
+                h = t - last_t[j]  # NaN before the first valid angle: every comparison false
+                if 0.0 < h <= max_dt:
+                    diff = (a - last[j]) / h
+                    if -lim <= diff <= lim:
+                        e = est[j]
+                        est[j] = out[j] = e + (h / (tau + h)) * (diff - e)
+                    else:
+                        out[j] = diff  # an angle jump: flagged by the core, kept out of the filter
+                else:
+                    if gap or h > max_dt:
+                        est[j] = 0.0
+                    out[j] = est[j]
+                last[j], last_t[j] = a, t
+                continue
             if valid and dt_ok:
                 last[j], last_t[j] = a, t
         cy.beta_dot, cy.rho_dot_l, cy.rho_dot_r = out
@@ -610,15 +550,15 @@ class Controller:
     # ---- 4. odometry and POS targets
     def _integrate(self, d: float) -> None:
         """The previous command held over the clock increment ``d`` (at most ``max_dt`` of a gap)."""
-        if d > self.params.max_dt:
-            d = self.params.max_dt
+        if d > self._max_dt:
+            d = self._max_dt
         if d == 0.0:
             return
         ds = abs(self._xdot_prev) * d
         self.odometry += ds
         self._step_odo += ds
         self._step_heading += abs(self._wz_prev) * d
-        if self.params.control_mode == ControlMode.POS:
+        if self._pos_mode:
             prev = self._td_prev
             self._pos = [self._pos[i] + prev[i] * d for i in range(6)]
 
@@ -638,10 +578,7 @@ class Controller:
         st = self._step
         if st is None or self._cmd is None or self._done or self._fault_timeout:
             return False
-        if st.is_turn_in_place:
-            self._done = self._step_heading >= abs(st.delta_heading)
-        else:
-            self._done = self._step_odo >= abs(st.length)
+        self._done = (self._step_heading if st.length == 0.0 else self._step_odo) >= self._goal
         if self._done:
             return False
         if self._elapsed > self._timeout:
@@ -722,16 +659,20 @@ class Controller:
     def _command(self, cy: CycleRecord, res: SampleResult, state_ok: bool) -> Algorithm:
         """The wheel rates of a driven cycle into ``cy``: TRCTL's (or the planar ones), the wheelie
         correction on ADAPTIVE samples, the cap, the optional rate-of-change bound."""
-        P = self.params
         eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
-        good = self._eta_good
-        self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]  # a failed wheel holds
+        if True in cfail:  # a failed wheel holds its last good angle
+            good = self._eta_good
+            self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]
+        else:
+            self._eta_good = eta
+        td: Sequence[float]
+        rfail: Sequence[bool]
         if not self._step_planar:
             td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
             kx, kz, kw = res.xdot, res.zdot, res.omega_z
             limiting, adaptive = res.limiting_wheel, not res.fallback
         else:  # planar step: the step's planar rates (start_step); nothing of the rate solve can fail
-            td, rfail = list(self._ack), list(_FALSE6)
+            td, rfail = self._ack, _FALSE6
             kx, kw, limiting = self._planar_motion
             kz, adaptive = 0.0, False
         cap = self._step_cap
@@ -748,7 +689,7 @@ class Controller:
         # within the cap; conditionals cost a fifth of max/min calls (a NaN would go to +cap either way)
         td = [-cap if v < -cap else (v if v <= cap else cap) for v in td]
         limited = False
-        if P.max_wheel_accel > 0.0:
+        if self._accel > 0.0:
             td, xdot, zdot, wz, limited = self._limit_change(td, xdot, zdot, wz)
         self._td_prev, self._xdot_prev, self._zdot_prev, self._wz_prev = td, xdot, zdot, wz
         cy.eta, cy.contact_fail, cy.rate_fail = eta, cfail, rfail
@@ -759,7 +700,7 @@ class Controller:
         return Algorithm.ADAPTIVE if adaptive else Algorithm.PLANAR
 
     def _torque_feedback(
-        self, cy: CycleRecord, td: list[float], eta: list[float], cap: float, apply: bool
+        self, cy: CycleRecord, td: Sequence[float], eta: list[float], cap: float, apply: bool
     ) -> list[float]:
         """The torque-feedback correction of TRCTL's rates (``trctl.control.torque_feedback``), its
         telemetry into ``cy``; only on adaptive samples with good inputs (``apply``)."""
@@ -776,8 +717,8 @@ class Controller:
         return r.theta_dot
 
     def _wheelie_step(
-        self, cy: CycleRecord, td: list[float], cap: float, correct: bool
-    ) -> tuple[list[float], list[bool], list[bool], float]:
+        self, cy: CycleRecord, td: Sequence[float], cap: float, correct: bool
+    ) -> tuple[Sequence[float], list[bool], list[bool], float]:
         """Wheelie detection (and, if ``correct``, suppression) in the internal frame
         (``trctl.control.wheelie``); rates back in the user frame, flags as ``[lm, lr, rm, rr]``."""
         g, w = self.geom, self._wheelie
@@ -837,15 +778,14 @@ class Controller:
     def _output(
         self, cy: CycleRecord, algorithm: Algorithm, active: bool, driving: bool, input_fault: bool
     ) -> ControllerOutput:
-        P = self.params
         td = cy.theta_dot
-        if P.control_mode == ControlMode.POS:
-            dt = P.control_period  # the target looks one period ahead
+        if self._pos_mode:
+            dt = self._period  # the target looks one period ahead
             pos = self._pos
             cy.wheel_pos = pos_out = [pos[i] + td[i] * dt for i in range(6)]
             pos_arr = np.array(pos_out)
         else:
-            cy.wheel_pos, pos_arr = _NAN6, np.full(6, _NAN)
+            cy.wheel_pos, pos_arr = _NAN6, _NAN6_ARRAY  # read-only, shared
         st = self._step
         if st is not None:
             cy.step_id, cy.radius, cy.direction = st.step_id, st.radius, st.direction
@@ -854,15 +794,15 @@ class Controller:
             cy.step_id, cy.radius, cy.direction = -1, _NAN, 0
             cy.step_length = cy.step_delta_heading = _NAN
         cy.step_elapsed, cy.cap, cy.odometry = self._elapsed, self._step_cap, self.odometry
-        cy.active, cy.algorithm, cy.fault_timeout = active, int(algorithm), self._fault_timeout
+        cy.active, cy.algorithm, cy.fault_timeout = active, _ALG_INT[algorithm], self._fault_timeout
         cy.steer_cmd = self._steer_cmd
         sr = cy.speed_ratio
         cy.speed_ratio = 1.0 if sr >= 1.0 else (sr if sr > 0.0 else 0.0)  # Table 1: within [0, 1]
-        cm = 100.0 * self.geom.R_w
+        cm = self._cm
         cy.rate_cm_s = [x * cm for x in td]
         return ControllerOutput(
-            np.array(td), self._steer_arr, pos_arr, algorithm, P.control_mode, active, driving, self._done,
-            self._fault_timeout, input_fault, "; ".join(self._faults), record(cy),
+            np.array(td), self._steer_arr, pos_arr, algorithm, self._control_mode, active, driving,
+            self._done, self._fault_timeout, input_fault, "; ".join(self._faults), record(cy),
         )  # fmt: skip
 
     def _stopped(self, s: object, fault: str) -> ControllerOutput:
@@ -884,5 +824,5 @@ class Controller:
             theta_dot=np.zeros(6), steer_cmd=np.array(self._steer_cmd), wheel_pos_cmd=np.full(6, _NAN),
             algorithm=Algorithm.PLANAR, control_mode=self.params.control_mode, active=False, driving=False,
             step_done=self._done, fault_timeout=self._fault_timeout, input_fault=True, fault=fault,
-            telemetry=_LAYOUT.record(rec),
+            telemetry=LAYOUT.record(rec),
         )  # fmt: skip

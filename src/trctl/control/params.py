@@ -277,13 +277,15 @@ class TorqueFeedbackParams:
 class ControllerParams:
     """All parameters of ``trctl.Controller`` (module docstring for the TOML layout, defaults, units).
 
-    ``trctl_enabled`` (False: planar driving), ``algorithm`` (adaptive or forced planar),
-    ``control_mode`` (RATE or POS), ``telem_mode`` (WORLD or ROVER attitude rates), ``icr_middle_threshold``
-    (m), ``min_arc_length`` (m), ``rate_filter_tau`` (s), ``max_dt`` (s), ``control_period`` (s),
-    ``max_wheel_accel`` (rad/s^2, 0 off), ``variant`` (TRCTL or torque feedback), ``velocity_source``
-    (flat ground or measured), ``velocity_max_age`` (s); the tables ``wheelie`` (``WheelieParams``),
-    ``timeout`` (``TimeoutParams``) and ``torque_feedback`` (``TorqueFeedbackParams``).
-    """
+    ``trctl_enabled`` (false: planar driving), ``algorithm`` (adaptive / planar), ``control_mode``
+    (rate / pos), ``telem_mode`` (world / rover attitude rates), ``icr_middle_threshold`` (m, Sec. 3),
+    ``min_arc_length`` (m, Sec. 6), ``rate_filter_tau`` (s), ``max_dt`` (s, the longest interval that
+    is not a gap), ``control_period`` (s, the loop's period: the step clock counts cycles of it),
+    ``max_wheel_accel`` (rad/s^2, 0 off: the bound on a command's rate of change), ``variant`` (trctl /
+    torque_feedback, Sec. 7.1), ``velocity_source`` (flat_ground eq 10 / measured), ``velocity_max_age``
+    (s, the oldest usable velocity fix), ``wheelie`` (``WheelieParams``), ``timeout``
+    (``TimeoutParams``) and ``torque_feedback`` (``TorqueFeedbackParams``). Every number is checked
+    against its plausibility range (``_SPEC``)."""
 
     trctl_enabled: bool = True
     algorithm: Algorithm = Algorithm.ADAPTIVE
