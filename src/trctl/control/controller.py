@@ -282,6 +282,8 @@ class Controller:
         self._wheelie = WheelieSuppressor(P.wheelie)
         self._pos = [0.0] * 6
         self._td_prev: list[float] = [0.0] * 6
+        self._td_prev2: list[float] = [0.0] * 6
+        self._slow = [False] * 6
         self._xdot_prev = self._zdot_prev = self._wz_prev = 0.0
         self.odometry = 0.0
         self._step: DriveStep | None = None
@@ -335,6 +337,8 @@ class Controller:
         self._step_odo = self._step_heading = 0.0
         self._done = self._fault_timeout = False
         self._td_prev = [0.0] * 6
+        self._td_prev2 = [0.0] * 6
+        self._slow = [False] * 6
         self._xdot_prev = self._zdot_prev = self._wz_prev = 0.0
         self._wheelie.reset()
         if self._tf is not None:
@@ -431,17 +435,23 @@ class Controller:
         return t
 
     def _stall_check(self, s: ControllerSample, cy: CycleRecord) -> None:
-        """Wheels turning far slower than last cycle's command (measured ``wheel_rate`` only)."""
+        """Wheels turning far slower than they were commanded (measured ``wheel_rate`` only): under half
+        of the smaller of the last two commands, on two cycles running, so that a servo still following
+        a changed command is not taken for a stalled wheel."""
+        prev = self._td_prev
+        older, self._td_prev2 = self._td_prev2, prev
         if s.wheel_rate is None:
             cy.stalled = _FALSE6
             return
         w = _fseq(s.wheel_rate, 6)
-        prev, lo = self._td_prev, 0.1 * self.cap
-        # progress of each wheel along its own command; a servo that tracks keeps it near 1
-        cy.stalled = st = [
-            abs(prev[i]) > lo and _isfinite(w[i]) and w[i] * prev[i] < 0.5 * prev[i] * prev[i]
-            for i in range(6)
-        ]
+        lo = 0.1 * self.cap
+        slow = []
+        for i in range(6):
+            c = prev[i] if abs(prev[i]) <= abs(older[i]) else older[i]
+            # progress along the command; a wheel that tracks keeps it near 1
+            slow.append(c * prev[i] > 0 and abs(c) > lo and _isfinite(w[i]) and w[i] * c < 0.5 * c * c)
+        cy.stalled = st = [slow[i] and self._slow[i] for i in range(6)]
+        self._slow = slow
         if any(st):
             names = ", ".join(n for n, x in zip(WHEEL_NAMES, st, strict=True) if x)
             self._faults.append(f"drive wheel(s) {names} stalled")
