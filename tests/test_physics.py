@@ -149,7 +149,8 @@ def test_complex_terrain_smoke_run_trctl_lowers_leading_wheel_torque():
 
     res = {}
     for on in (False, True):
-        r, _ = run_scenario("complex-terrain", trctl=on, length_scale=0.3)
+        # the course as it was before the soil between the tiles (rigid, mu 1 everywhere)
+        r, _ = run_scenario("complex-terrain-rigid", trctl=on, length_scale=0.3)
         s = r.samples
         m = s["driving"] & s["tile_zone"]
         assert m.sum() > 100 and np.isfinite(s["resultant"][m]).all()
@@ -355,9 +356,228 @@ def test_speed_bump_and_sand_dune_are_crossed_by_every_wheel_and_the_rover_ends_
         rho = np.degrees(s["rho"][m])
         # every bogie swings both ways as its middle wheel and its rear wheel each cross the hump
         assert rho.max(axis=0).min() > 2.0 and rho.min(axis=0).max() < -2.0, name
-        rise = -s["position"][m, 2]
+        # O's elevation above where it stood settled (on the sand it settles ~1 cm into the soft contact)
+        rise = -(s["position"][m, 2] - s["position"][0, 2])
         assert 0.3 * height < rise.max() < height + 0.01, name
         assert abs(rise[-1]) < 0.01 and abs(np.degrees(s["pitch"][m][-1])) < 0.5, name
         # the rover does not turn: the hump is symmetric left/right
         assert abs(np.degrees(s["yaw"][m][-1])) < 1.0, name
         assert get(name).terrain[1]["height"] == height
+
+
+# ---------------------------------------------------------------------------------------------- fidelity
+def _ground_patch_of_geoms(p: Plant, patches) -> dict[int, object]:
+    from trctl.sim.mujoco.ground import ground_geom_names
+
+    out = {}
+    for k, patch in enumerate(patches):
+        for n in ground_geom_names(k, patch):
+            out[p._mj.mj_name2id(p.model, p._mj.mjtObj.mjOBJ_GEOM, n)] = patch
+    return out
+
+
+@pytest.mark.parametrize("scenario", ["complex-terrain", "sand-incline-up"])
+def test_every_wheel_contact_uses_the_friction_and_softness_of_the_patch_it_touches(scenario):
+    from trctl.sim.mujoco import PlantConfig, patches_from_terrain
+    from trctl.sim.mujoco.ground import contact_params
+    from trctl.sim.scenarios import get
+
+    terr = get(scenario).make_terrain(G)
+    patches = patches_from_terrain(terr)
+    cfg = PlantConfig()  # rover side: friction 0.8, solref 0.01: must never show in a contact
+    p = Plant(G, cfg, patches, terrain=terr)
+    by_geom = _ground_patch_of_geoms(p, patches)
+    seen = {"soft": 0, "hard": 0}
+    # stand the rover where its wheels meet soil and tiles (complex) or the slope, and drive a little
+    x0 = 1.6 if scenario == "complex-terrain" else 0.0
+    p.place(x0, 0.0)
+    p.settle(1.0)
+    p.command(np.full(6, G.theta_dot_max), np.zeros(6))
+    for _ in range(40):
+        p.step(16)
+        d = p.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            ground = [g for g in c.geom if g in by_geom]
+            if not ground or p.geom_wheel[[g for g in c.geom if g not in by_geom]].min() < 0:
+                continue
+            patch = by_geom[ground[0]]
+            ref, imp = contact_params(patch, cfg)
+            assert c.friction[0] == pytest.approx(patch.friction, abs=1e-12)
+            assert np.allclose(c.solref, ref, atol=1e-12) and np.allclose(c.solimp[:3], imp, atol=1e-12)
+            seen["soft" if patch.soft else "hard"] += 1
+    if scenario == "complex-terrain":
+        assert seen["soft"] > 0 and seen["hard"] > 0, seen  # soil and tiles both touched
+        assert {q.friction for q in patches if q.soft} == {0.6}
+    else:
+        assert seen["soft"] > 0 and all(q.friction == 0.6 for q in patches)
+
+
+def _hand_statics(p: Plant) -> tuple[np.ndarray, float]:
+    """Vertical wheel loads of a rocker-bogie at rest on level ground from moment balances alone: each
+    bogie about its pivot, the two rockers' moments about theirs equal (the differential), and the
+    whole rover's force and moments; positions and masses read from the settled model."""
+    mj, m, d = p._mj, p.model, p.data
+    gz = -m.opt.gravity[2]
+
+    def bid(n):
+        return mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, n)
+
+    def subtree(root):
+        ids = [root]
+        for b in range(m.nbody):
+            q = b
+            while q > 0 and q != root:
+                q = m.body_parentid[q]
+            if q == root and b != root:
+                ids.append(b)
+        return ids
+
+    wheels = [bid(f"wheel_{n}") for n in ("lf", "rf", "lm", "rm", "lr", "rr")]
+    contact = d.xpos[wheels].copy()
+    contact[:, 2] = 0.0
+
+    def moment_row(pivot, axis, bodies):
+        # rows: moment of unit loads at the contacts in the subtree; rhs: minus the weights' moment
+        row = np.zeros(6)
+        for i, w in enumerate(wheels):
+            if w in bodies:
+                row[i] = np.cross(contact[i] - pivot, [0.0, 0.0, 1.0]) @ axis
+        rhs = -sum(np.cross(d.xipos[b] - pivot, [0.0, 0.0, -m.body_mass[b] * gz]) @ axis for b in bodies)
+        return row, rhs
+
+    A, rhs = [], []
+    for side in ("l", "r"):
+        b = bid(f"bogie_{side}")
+        r, v = moment_row(d.xpos[b], d.xmat[b].reshape(3, 3)[:, 1], subtree(b))
+        A.append(r)
+        rhs.append(v)
+    rows = []
+    for side in ("l", "r"):
+        b = bid(f"rocker_{side}")
+        rows.append(moment_row(d.xpos[b], d.xmat[b].reshape(3, 3)[:, 1], subtree(b)))
+    A.append(rows[0][0] - rows[1][0])
+    rhs.append(rows[0][1] - rows[1][1])
+    W = float(m.body_mass.sum() * gz)
+    A.append(np.ones(6))
+    rhs.append(W)
+    for ax in (0, 1):  # moments of the whole rover about world x and y through the origin
+        other = 1 - ax
+        A.append(contact[:, other])
+        rhs.append(float((m.body_mass * d.xipos[:, other]).sum() * gz))
+    return np.linalg.solve(np.array(A), np.array(rhs)), W
+
+
+@pytest.mark.parametrize("com_x", [0.0, 0.2])
+def test_static_wheel_loads_equal_hand_statics_within_one_newton_and_sum_to_the_weight(com_x):
+    # free-rolling wheels: no horizontal contact forces, the premise of the hand statics (held wheels
+    # keep the 1-2 N of tangential force the squat of settling leaves, which moves the loads by < 2 N)
+    cfg = PlantConfig(chassis_com_x=com_x)
+    p = Plant(G, cfg)
+    p.place()
+    for i in range(6):
+        p.disable_wheel(i, "free")
+    p.settle(4.0)
+    s = p.sensors()
+    hand, W = _hand_statics(p)
+    assert W == pytest.approx(cfg.mass * cfg.gravity, rel=1e-9)
+    assert s.normal_force.sum() == pytest.approx(W, abs=1.0)
+    assert np.abs(s.normal_force - hand).max() <= 1.0, (s.normal_force, hand)
+    if com_x > 0:  # the centre of mass moved forward loads the front wheels more
+        assert hand[0] > 480.0
+
+
+def test_hub_load_cell_reads_the_contact_force_less_the_wheel_weight_at_rest_and_more_when_driving():
+    cfg = PlantConfig()
+    p = Plant(G, cfg)
+    p.place()
+    p.settle(3.0)
+    s = p.sensors()
+    assert np.allclose(s.hub_force, s.resultant_force - cfg.wheel_mass * cfg.gravity, atol=1.0)
+    r = run_drive(p, [Arc(0.3)], DriveOptions(trctl=False))
+    smp = r.samples
+    m = smp["driving"]
+    assert np.all(smp["hub"][m] < smp["resultant"][m] + 1e-6)  # the wheel's weight is not in the hub
+
+
+def test_drive_servo_integral_action_lives_in_mujoco_and_removes_the_steady_rate_error():
+    rates = {}
+    for ti in (0.25, 0.0):
+        cfg = PlantConfig(rolling_resistance=0.3, drive_integral_time=ti)
+        p = Plant(G, cfg)
+        assert p.model.na == (6 if ti > 0 else 6)  # one integrator state per wheel, inside MuJoCo
+        p.place()
+        p.settle(0.5)
+        p.command(np.full(6, G.theta_dot_max), np.zeros(6))
+        p.step(int(4.0 / cfg.timestep))
+        rates[ti] = np.mean([p.sensors().wheel_rate for _ in range(8) if p.step(32) is None], axis=0)
+    err_pi = np.abs(rates[0.25] / G.theta_dot_max - 1.0).max()
+    err_p = np.abs(rates[0.0] / G.theta_dot_max - 1.0).min()
+    assert err_pi < 1e-3 < 5e-3 < err_p, (err_pi, err_p)
+
+
+def test_current_is_signed_like_the_torque_with_the_no_load_current_in_magnitude():
+    cfg = PlantConfig()
+    tau = np.array([-18.75, 0.0, 18.75])
+    i = cfg.current(tau)
+    k = cfg.motor_kt * cfg.gear_ratio * cfg.gear_efficiency
+    assert np.allclose(i, [-(18.75 / k + cfg.no_load_current), 0.0, 18.75 / k + cfg.no_load_current])
+
+
+def test_plant_config_from_dict_sets_fields_and_names_bad_ones():
+    c = PlantConfig.from_dict(
+        {"preset": "curiosity", "chassis_com_x": 0.1, "solref": [0.02, 1.0], "grousers": 12}
+    )
+    assert c.name == "curiosity" and c.mass == 899.0 and c.chassis_com_x == 0.1 and c.solref == (0.02, 1.0)
+    assert c.grousers == 12
+    with pytest.raises(ValueError, match=r"\[plant\]: unknown field\(s\) masss"):
+        PlantConfig.from_dict({"masss": 300.0})
+    with pytest.raises(ValueError, match=r"\[plant\]\.mass"):
+        PlantConfig.from_dict({"mass": "heavy"})
+    with pytest.raises(ValueError, match=r"\[plant\]\.solref: expected 2 numbers"):
+        PlantConfig.from_dict({"solref": [0.02]})
+    with pytest.raises(ValueError, match=r"\[plant\]\.timestep"):
+        PlantConfig.from_dict({"timestep": 0.5})
+
+
+def test_grousers_are_optional_boxes_on_the_tread_and_the_rover_still_settles_and_drives():
+    plain = Plant(G)
+    p = Plant(G, PlantConfig(grousers=12))
+    assert p.model.ngeom == plain.model.ngeom + 6 * 12
+    p.place()
+    p.settle(2.0)
+    s = p.sensors()
+    assert np.all(s.normal_force > 100.0)
+    p.command(np.full(6, G.theta_dot_max), np.zeros(6))
+    p.step(1000)
+    assert p.sensors().position[0] > 0.1
+
+
+def test_slip_is_rim_speed_against_ground_speed_small_on_flat_and_larger_up_the_sand_incline():
+    from trctl.analysis.compare import slip
+    from trctl.sim.scenarios import run_scenario
+
+    p = Plant(G)
+    p.place()
+    p.settle(1.0)
+    flat = run_drive(p, [Arc(0.5)], DriveOptions(trctl=False))
+    s_flat = slip([flat])
+    assert np.all(np.abs(s_flat) < 0.01), s_flat
+    sand, _ = run_scenario("sand-incline-up", length_scale=0.5)
+    s_sand = slip([sand])
+    assert np.all(s_sand > s_flat) and np.all(s_sand < 0.5), s_sand
+
+
+def test_lifted_wheel_fraction_counts_driving_on_course_samples_under_one_newton():
+    from trctl.analysis.compare import lifted_fraction
+
+    class R:
+        samples = {
+            "driving": np.array([True, True, True, False]),
+            "tile_zone": np.array([True, True, False, True]),
+            "resultant": np.array(
+                [[0.5, 2, 2, 2, 2, 2], [0.9, 0.1, 2, 2, 2, 2], [0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0]]
+            ),  # fmt: skip
+        }
+
+    assert np.allclose(lifted_fraction([R()]), [1.0, 0.5, 0, 0, 0, 0])

@@ -140,7 +140,9 @@ class DriveResult:
 
     Samples (ground truth from the plant, trctl frames): ``t``, ``position`` (N, 3) world,
     ``roll``/``pitch``/``yaw``, ``omega`` (N, 3), ``beta``, ``rho`` (N, 2), ``rho_dot``, ``psi`` (N, 6),
-    ``wheel_rate``, ``torque``, ``current``, ``normal``, ``tangential``, ``resultant`` (N, 6),
+    ``wheel_rate``, ``torque``, ``current`` (signed like the torque), ``normal``, ``tangential``,
+    ``resultant`` (contact), ``hub`` (hub load cell), ``rim_speed``, ``ground_speed`` (m/s, slip truth,
+    NaN off the ground) (N, 6),
     ``velocity`` (N, 3) body, ``odometry`` (N,) path length of O (m), ``chassis_contact`` (N,); and,
     held from the last control cycle: ``rate_cmd`` (N, 6), ``step`` (N,) step index, ``driving`` (N,)
     True while a step is being driven (not steering/stopping), ``wheelie`` (N, 4) suppression flags
@@ -383,7 +385,8 @@ def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
     """The controller's 8 Hz telemetry (paper Table 1 field names) with the plant's ground truth at
     each cycle appended as extra columns, for ``trctl.logs.write_table``: ``sim_time``, ``sim_x``,
     ``sim_y``, ``sim_z`` (world, m), ``driving``, and per wheel (Table 1 suffixes) ``load_*``
-    (resultant ground force, N), ``normal_*`` (N), ``drive_torque_*`` (N m), ``wheel_rate_*``
+    (resultant ground force, N), ``hub_*`` (hub load cell, N), ``normal_*`` (N), ``drive_torque_*`` (N m),
+    ``wheel_rate_*``
     (measured, rad/s). The ground truth is the last sample before the cycle's sensor read."""
     cols = dict(result.telemetry)
     s = result.samples
@@ -411,8 +414,8 @@ def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
         drv = np.zeros(n, dtype=bool)
         drv[cyc] = s["driving"]
         cols["driving"] = drv
-    for key, prefix in (("resultant", "load"), ("normal", "normal"), ("torque", "drive_torque"),
-                        ("wheel_rate", "wheel_rate")):  # fmt: skip
+    for key, prefix in (("resultant", "load"), ("hub", "hub"), ("normal", "normal"),
+                        ("torque", "drive_torque"), ("wheel_rate", "wheel_rate")):  # fmt: skip
         v = pick(s[key]) if cyc.size else np.full((n, 6), np.nan)
         cols.update(tl.split_wheels(prefix, v))
     return cols

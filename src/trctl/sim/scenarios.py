@@ -2,7 +2,9 @@
 
 Ten test groups (Sec. 3); group 8, autonomous navigation among non-traversable obstacles, is left out
 (trctl has no hazard avoidance). Sand is a *labelled approximation*: low friction and a soft, lossy
-MuJoCo contact; MuJoCo has no deformable soil, so sinkage, bulldozing and slip-sinkage are missing.
+MuJoCo contact; MuJoCo has no deformable soil, so sinkage, bulldozing and slip-sinkage are missing. The
+complex course (Fig. 9) is soil of that kind with high-friction, stiff tiles and rocks on it, like the
+Mars Yard; the other benign-terrain scenarios keep a uniform high-friction ground.
 
 A ``Scenario`` names its terrain (``trctl.terrain.make``), its drive plan (``trctl.sim.drive``
 primitives), the plant preset and any disabled wheel. ``run_scenario`` builds the plant, settles it
@@ -59,6 +61,9 @@ def _arc(length: float, dh_deg: float = 0.0) -> Callable[[RoverGeometry], list[P
 
 
 _SAND = "sand: low friction + soft lossy contact (approximation; no deformable soil in MuJoCo)"
+_SOIL = "soil between the tiles: mu 0.6 + soft lossy contact (approximation; no deformable soil in MuJoCo)"
+#: Loose Mars Yard soil between the complex course's tiles (``sim.mujoco.ground.SOIL_SOLREF``, sources there).
+SOIL_FRICTION = 0.6
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
@@ -169,7 +174,16 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario(
             "complex-terrain",
             10,
-            "10 m arc over 18 high-friction tiles with embedded rocks",
+            "10 m arc over 18 high-friction tiles with embedded rocks, loose soil between them",
+            ("complex", {"friction": SOIL_FRICTION}),
+            _arc(10.0, 5.0),
+            tiles_only=True,
+            approximation=_SOIL,
+        ),
+        Scenario(
+            "complex-terrain-rigid",
+            10,
+            "the complex course with rigid, high-friction ground between the tiles (mu 1, reference)",
             ("complex", {}),
             _arc(10.0, 5.0),
             tiles_only=True,
@@ -239,10 +253,12 @@ def run_scenario(
     length_scale: float = 1.0,
     progress: Callable[[float], None] | None = None,
     options: DriveOptions | None = None,
+    soft_below: float = 0.7,
 ) -> tuple[DriveResult, Plant]:
     """Build, settle and drive one scenario (module docstring). ``length_scale`` shortens the drive
     (a CI smoke run); the terrain of ``complex-terrain`` is the same for every run (its seed is fixed)
-    while the start pose and noise depend on ``run``."""
+    while the start pose and noise depend on ``run``. ``soft_below``: surfaces of lower friction get the
+    soft soil contact (``patches_from_terrain``; 0 keeps every surface hard, for sensitivity studies)."""
     sc = get(scenario) if isinstance(scenario, str) else scenario
     g = geom or RoverGeometry.preset("curiosity")
     cfg = PlantConfig.preset(plant) if isinstance(plant, str) else plant
@@ -253,7 +269,7 @@ def run_scenario(
     rng = np.random.default_rng(1000 + run)
     dx, dy = rng.uniform(-0.02, 0.02, 2) if run else (0.0, 0.0)
     dyaw = float(rng.uniform(-_D(0.3), _D(0.3))) if run else 0.0
-    p = Plant(g, cfg, patches_from_terrain(terr), seed=run, terrain=terr)
+    p = Plant(g, cfg, patches_from_terrain(terr, soft_below=soft_below), seed=run, terrain=terr)
     p.place(float(dx), float(dy), dyaw)
     p.settle(2.0)
     if sc.disabled_wheel is not None:

@@ -20,18 +20,35 @@ __all__ = ["PlantConfig"]
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Physical parameters of the testbed rover (SI units).
+    """Physical parameters of the testbed rover (SI units), each with its source or stated assumption.
 
-    Masses: ``mass`` is the whole rover; wheels, steering housings, rockers and bogies take their
-    share and the chassis the rest. Drive actuators are velocity servos ``tau = kv (cmd - rate)``
-    clamped to ``drive_torque_limit`` (the real motor controllers track rate stiffly; ``kv`` is chosen
-    so that the limit torque costs ``drive_rate_error`` of the rate cap). The estimated drive current
-    is ``|tau| / (motor_kt * gear_ratio * gear_efficiency) + no_load_current`` (A).
+    Masses: ``mass`` is the whole rover (Scarecrow 318 kg, built to weigh on Earth what Curiosity weighs
+    on Mars, paper Sec. 3); wheels, steering housings, rockers and bogies take their share
+    (``wheel_mass`` 6, ``steer_mass`` 3, ``rocker_mass`` 10, ``bogie_mass`` 8 kg: assumptions, no
+    published breakdown) and the chassis the rest (234 kg, 74 %), a uniform box ``chassis_size`` whose
+    centre of mass sits ``chassis_com_x`` ahead of O (0: above the middle wheels — an assumption; the
+    middle-wheel load change of Fig. 12 moves with it, see docs/validation.md).
 
-    Contact: ``solref`` (time constant, damping ratio) and ``solimp`` of the rover-ground contacts;
-    friction per surface comes from the terrain (``SurfacePatch``), ``friction`` is the default.
-    Rolling resistance (module docstring): ``rolling_resistance`` and ``sand_rolling_resistance``
-    (dimensionless ``c_rr``), refreshed every ``resistance_period`` s.
+    Drive servo (inside MuJoCo, no Python in the physics step): a velocity servo with integral action,
+    ``tau = kv (cmd - rate) + ki * integral(cmd - rate)``, the sum clamped to ``drive_torque_limit``
+    (250 N m at the wheel, assumption). ``kv`` is chosen so that the limit torque costs
+    ``drive_rate_error`` of the rate cap (``drive_kv``); ``ki = kv / drive_integral_time`` (0.25 s:
+    the rate error of a steady load decays with that time constant; 0 gives the proportional-only
+    servo). The integral part is an integrator actuator (its activation is the integrated rate command,
+    a wheel-angle target), as motor controllers that track a position profile do.
+
+    Current (``current``): signed like the torque, ``|tau| / (motor_kt gear_ratio gear_efficiency) +
+    no_load_current`` in magnitude (0.025 N m/A, 1500:1, 0.5, 0.05 A: assumptions of a small brushless
+    motor through a high-ratio gearhead; with them a wheel rolling on flat ground draws ~0.4 A, the
+    flight mean being 0.35 A, paper Table 3, and a lifted wheel the no-load current).
+
+    Contact: ``friction``, ``solref`` (time constant, damping ratio) and ``solimp`` are the rover side of
+    every contact and the hard ground's softness; friction and soil softness per surface come from the
+    terrain (``ground.SurfacePatch``), and the ground's geoms have the higher MuJoCo ``priority``, so a
+    contact uses the ground's values (``ground.GROUND_PRIORITY``). ``grousers`` (default 0: smooth
+    cylinders) adds that many thin boxes across each tread.
+    Rolling resistance (``plant`` module docstring): ``rolling_resistance`` and ``sand_rolling_resistance``
+    (dimensionless ``c_rr``, on hard and soft ground), refreshed every ``resistance_period`` s.
     Noise: Gaussian white noise on the gyro (rad/s), on suspension/steering angles (rad), a constant
     gyro bias (rad/s, body axes); all seeded by ``Plant(seed=...)``.
     """
@@ -45,10 +62,12 @@ class PlantConfig:
     rocker_mass: float = 10.0
     bogie_mass: float = 8.0
     chassis_size: tuple[float, float, float] = (1.6, 1.0, 0.45)  # box, m (x, y, z)
+    chassis_com_x: float = 0.0  # m, body x of the chassis centre of mass (forward +), see docstring
     chassis_bottom: float = 0.55  # m above ground on flat terrain
     timestep: float = 1.0 / 256.0  # 3.9 ms: 32 steps per 8 Hz control cycle, 16 per 16 Hz sample
     drive_torque_limit: float = 250.0  # N m at the wheel
     drive_rate_error: float = 0.1  # rate error at the torque limit, fraction of theta_dot_max
+    drive_integral_time: float = 0.25  # s, the servo's integral time kv / ki; 0: proportional only
     wheel_armature: float = 40.0  # kg m^2, reflected motor inertia (see drive_kv)
     steer_kp: float = 20000.0  # N m / rad
     steer_torque_limit: float = 800.0
@@ -65,6 +84,9 @@ class PlantConfig:
     rolling_resistance: float = 0.05  # c_rr on hard ground (moment c_rr R_w N opposing the spin)
     sand_rolling_resistance: float = 0.15  # c_rr on soft (sand) patches
     resistance_period: float = 1.0 / 32.0  # s, the rolling-resistance moments are refreshed this often
+    grousers: int = 0  # per wheel, thin boxes across the tread; 0: smooth cylinders
+    grouser_height: float = 0.0075  # m
+    grouser_thickness: float = 0.005  # m
     gyro_noise: float = 0.0
     gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     angle_noise: float = 0.0
@@ -79,10 +101,24 @@ class PlantConfig:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PlantConfig.{n}: must be a finite number > 0, got {v!r}")
         for n in ("wheel_armature", "suspension_damping", "suspension_frictionloss", "no_load_current",
-                  "gyro_noise", "angle_noise", "rolling_resistance", "sand_rolling_resistance"):  # fmt: skip
+                  "gyro_noise", "angle_noise", "rolling_resistance", "sand_rolling_resistance",
+                  "drive_integral_time"):  # fmt: skip
             v = getattr(self, n)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"PlantConfig.{n}: must be a finite number >= 0, got {v!r}")
+        if not (
+            isinstance(self.grousers, int)
+            and not isinstance(self.grousers, bool)
+            and 0 <= self.grousers <= 72
+        ):
+            raise ValueError(f"PlantConfig.grousers: an integer 0..72 per wheel, got {self.grousers!r}")
+        for n in ("grouser_height", "grouser_thickness"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 0.05):
+                raise ValueError(f"PlantConfig.{n}: must lie in (0, 0.05] m, got {v!r}")
+        v = self.chassis_com_x
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= 0.5 * self.chassis_size[0]):
+            raise ValueError(f"PlantConfig.chassis_com_x: must lie within the chassis box, got {v!r}")
         links = 6 * (self.wheel_mass + self.steer_mass * 4 / 6) + 2 * (self.rocker_mass + self.bogie_mass)
         if links >= 0.8 * self.mass:
             raise ValueError(f"PlantConfig.mass: {self.mass} kg leaves too little for the chassis")
@@ -172,8 +208,22 @@ class PlantConfig:
         model), satisfies it at the 3.9 ms step with Curiosity's 0.16 rad/s cap."""
         return self.drive_torque_limit / (self.drive_rate_error * theta_dot_max)
 
+    def drive_ki(self, theta_dot_max: float) -> float:
+        """Integral gain of the drive servo, N m / rad: ``kv / drive_integral_time`` (0 when the time is 0).
+
+        Parameters: ``theta_dot_max`` — the rover's wheel-rate cap (rad/s), which sets ``kv``.
+        """
+        if self.drive_integral_time <= 0:
+            return 0.0
+        return self.drive_kv(theta_dot_max) / self.drive_integral_time
+
     def current(self, torque: np.ndarray) -> np.ndarray:
-        """Estimated drive-motor current (A) from the wheel torque (N m): documented motor model."""
-        return (
-            np.abs(torque) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
+        """Estimated drive-motor current (A), signed like the wheel torque (N m), as motor controllers
+        report it: ``sign(tau) (|tau| / (motor_kt gear_ratio gear_efficiency) + no_load_current)``.
+
+        Parameters: ``torque`` — wheel torques, N m (any shape); a zero torque draws no current.
+        """
+        t = np.asarray(torque, dtype=float)
+        return np.sign(t) * (
+            np.abs(t) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
         )

@@ -16,7 +16,17 @@ import numpy as np
 from .config import PlantConfig
 from .frames import to_mujoco, yaw_to_mujoco
 
-__all__ = ["SurfacePatch", "TerrainLike", "patches_from_terrain", "add_ground", "ground_geom_names"]
+__all__ = [
+    "SurfacePatch",
+    "TerrainLike",
+    "patches_from_terrain",
+    "add_ground",
+    "ground_geom_names",
+    "contact_params",
+    "GROUND_PRIORITY",
+    "SOIL_SOLREF",
+    "SOIL_SOLIMP",
+]
 
 
 @dataclass(frozen=True)
@@ -28,7 +38,8 @@ class SurfacePatch:
     (x, h) of a polyline, x increasing, extruded over ``bounds[2]..bounds[3]`` in y: a chain of
     ``thickness``-deep boxes whose top faces are the polyline), ``"sphere"``,
     ``"ellipsoid"``, ``"box"`` (``centre`` (x, y, h) and ``size`` half-extents, ``yaw`` rad).
-    ``friction`` is the sliding coefficient; ``soft`` marks the compliant sand approximation.
+    ``friction`` is the sliding coefficient; ``soft`` marks the soil/sand approximation
+    (``SOIL_SOLREF``); ``solref``/``solimp``, when given, are the patch's own contact softness.
     ``max_error``: the largest vertical distance (m) between this patch's surface and the terrain's
     ``height`` that ``patches_from_terrain`` measured where the patch stands for the terrain (0 when
     exact).
@@ -46,6 +57,8 @@ class SurfacePatch:
     label: str = ""
     thickness: float = 0.3  # profile: depth of its boxes below the polyline, m
     max_error: float = 0.0
+    solref: tuple[float, float] | None = None  # contact softness; None: soil if soft, else the plant's
+    solimp: tuple[float, float, float] | None = None
 
 
 def patches_from_terrain(
@@ -75,8 +88,9 @@ def patches_from_terrain(
     Features become primitives: the hemisphere dome and embedded spherical-cap rocks are spheres
     (exact), smooth rocks are sampled into the height field, tiles are 2 mm-proud boxes carrying their
     own friction (MuJoCo takes the larger friction of a contact pair). A surface whose friction is below
-    ``soft_below`` is taken for sand and gets the soft contact (``SurfacePatch.soft``): an approximation,
-    MuJoCo has no deformable soil.
+    ``soft_below`` is taken for loose soil or sand and gets the soft contact (``SurfacePatch.soft``,
+    ``SOIL_SOLREF``): an approximation, MuJoCo has no deformable soil. Rocks (spheres) take the larger of
+    their own and the base's friction and the hard contact; tiles their own friction, hard.
     """
     from ... import terrain as T
 
@@ -86,7 +100,7 @@ def patches_from_terrain(
     feats = tuple(getattr(terrain, "features", ()))
     mu = float(terrain.friction)
     soft = mu < soft_below
-    sand = "sand (approximation)" if soft else ""
+    sand = "soil/sand (approximation)" if soft else ""
     out: list[SurfacePatch] = []
     smooth = [f for f in feats if f.kind == "smooth"]
     x0, x1, y0, y1 = terrain.bounds
@@ -196,9 +210,15 @@ class TerrainLike(Protocol):
 
 #: Ground geoms collide with the rover's (contype 2) and not with each other (conventions of ``model``).
 GROUND_CONTYPE, GROUND_CONAFFINITY = 1, 2
-#: The labelled sand approximation (``SurfacePatch.soft``): a softer, more dissipative contact.
-SAND_SOLREF = (0.05, 0.6)
-SAND_SOLIMP = (0.5, 0.95, 0.05)
+#: Ground geoms outrank the rover's (priority 0): a contact takes the ground's friction and softness.
+GROUND_PRIORITY = 1
+#: Loose soil and sand (``SurfacePatch.soft``), a labelled approximation: MuJoCo has no deformable soil.
+#: A soft, lossy contact (time constant 0.05 s, damping ratio 0.6; impedance 0.5 -> 0.95 over 5 cm)
+#: that lets a loaded wheel sink about 1-2 cm, the order of Curiosity's sinkage in loose sand
+#: (Arvidson et al. 2017, J. Field Robotics 34(3)); friction comes from the terrain (about 0.6: dry
+#: sand's internal friction angle of 30-35 deg, Wong, "Theory of Ground Vehicles", 4th ed., Table 2.3).
+SOIL_SOLREF = (0.05, 0.6)
+SOIL_SOLIMP = (0.5, 0.95, 0.05)
 _RGBA = {"tile": (0.6, 0.6, 0.62, 1.0), "cap": (0.45, 0.35, 0.3, 1.0), "hemisphere": (0.8, 0.8, 0.85, 1.0)}
 
 
@@ -211,11 +231,27 @@ def ground_geom_names(k: int, patch: SurfacePatch) -> list[str]:
     return [f"ground{k}" + (f"_{i}" if i else "") for i in range(n)]
 
 
+def contact_params(p: SurfacePatch, cfg: PlantConfig) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(solref, solimp) a contact on patch ``p`` uses: the patch's own, else soil for a soft patch, else
+    the plant's hard contact.
+
+    Parameters: ``p`` — the patch; ``cfg`` — the plant (``solref``, ``solimp``).
+    """
+    if p.solref is not None and p.solimp is not None:
+        return tuple(p.solref), tuple(p.solimp)
+    if p.soft:
+        return SOIL_SOLREF, SOIL_SOLIMP
+    return tuple(cfg.solref), tuple(cfg.solimp)
+
+
 def _contact(g: Any, p: SurfacePatch, cfg: PlantConfig) -> None:
-    """Contact properties of a ground geom: the patch's friction, hard or sand softness."""
+    """Contact properties of a ground geom: the patch's friction and softness, at ``GROUND_PRIORITY``
+    so that every rover-ground contact uses them (MuJoCo takes a contact's friction, solref and solimp
+    from the geom of higher priority)."""
     g.contype, g.conaffinity, g.condim = GROUND_CONTYPE, GROUND_CONAFFINITY, 3
+    g.priority = GROUND_PRIORITY
     g.friction = [p.friction, 0.005, 0.0001]
-    ref, imp = (SAND_SOLREF, SAND_SOLIMP) if p.soft else (cfg.solref, cfg.solimp)
+    ref, imp = contact_params(p, cfg)
     g.solref = list(ref)
     g.solimp = [*imp, 0.5, 2.0]
 

@@ -123,6 +123,14 @@ def build_spec(
     wb.add_light(pos=[0.0, 0.0, 8.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     hdata = add_ground(spec, patches, cfg)
 
+    def rover_contact(el: Any) -> None:
+        """The rover's side of a contact (``PlantConfig`` contact fields); the ground's geoms have the
+        higher ``priority`` (``ground.GROUND_PRIORITY``), so a contact uses the ground's values."""
+        el.contype, el.conaffinity, el.condim, el.priority = ROVER_CONTYPE, ROVER_CONAFFINITY, 3, 0
+        el.friction = [cfg.friction, 0.005, 0.0001]
+        el.solref = list(cfg.solref)
+        el.solimp = [*cfg.solimp, 0.5, 2.0]
+
     def euler(el: Any, e: list[float]) -> None:
         el.alt.type = mujoco.mjtOrientation.mjORIENTATION_EULER
         el.alt.euler = e
@@ -131,11 +139,23 @@ def build_spec(
         n = WHEEL_KEYS[i]
         b = parent.add_body(name=f"wheel_{n}")
         _inertial(b, cfg.wheel_mass, [Iw_rad, Iw_axle, Iw_rad])
-        b.add_joint(name=f"drive_{n}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
-                    armature=cfg.wheel_armature, damping=0.0)  # fmt: skip
-        t = b.add_geom(name=f"tyre_{n}", type=G.mjGEOM_CYLINDER, size=[Rw, hw, 0.0], contype=ROVER_CONTYPE,
-                       conaffinity=ROVER_CONAFFINITY, condim=3, rgba=_GREY)  # fmt: skip
+        j = b.add_joint(name=f"drive_{n}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
+                        armature=cfg.wheel_armature, damping=0.0)  # fmt: skip
+        # the motor's torque limit holds for the sum of the servo's proportional and integral parts
+        j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.actfrcrange = [-cfg.drive_torque_limit, cfg.drive_torque_limit]
+        t = b.add_geom(name=f"tyre_{n}", type=G.mjGEOM_CYLINDER, size=[Rw, hw, 0.0], rgba=_GREY)
         euler(t, cyl_x)
+        rover_contact(t)
+        for k in range(cfg.grousers):
+            # a thin box standing on the rim, across the tread: height grouser_height, pitch 2 pi / n
+            a = 2.0 * math.pi * k / cfg.grousers
+            r = Rw + 0.5 * cfg.grouser_height
+            size = [0.5 * cfg.grouser_thickness, hw, 0.5 * cfg.grouser_height]
+            gr = b.add_geom(name=f"grouser_{n}_{k}", type=G.mjGEOM_BOX, size=size,
+                            pos=[r * math.sin(a), 0.0, r * math.cos(a)], rgba=_GREY)  # fmt: skip
+            euler(gr, [0.0, a, 0.0])
+            rover_contact(gr)
         b.add_site(name=f"hub_{n}", size=[0.02, 0.0, 0.0])
         # the volume in which the touch sensor sums this wheel's contact normal forces
         ts = b.add_site(name=f"touch_{n}", type=G.mjGEOM_CYLINDER, size=[Rw + 0.05, hw + 0.05, 0.0],
@@ -182,10 +202,10 @@ def build_spec(
 
     chassis = wb.add_body(name="chassis")
     chassis.add_freejoint(name="root")
-    _inertial(chassis, m_chassis, _box_inertia(m_chassis, sx, sy, sz), (0.0, 0.0, zc))
-    chassis.add_geom(name="chassis", type=G.mjGEOM_BOX, size=[0.5 * sx, 0.5 * sy, 0.5 * sz],
-                     pos=[0.0, 0.0, zc], contype=ROVER_CONTYPE, conaffinity=ROVER_CONAFFINITY, condim=3,
-                     rgba=[0.85, 0.85, 0.8, 1.0])  # fmt: skip
+    _inertial(chassis, m_chassis, _box_inertia(m_chassis, sx, sy, sz), (cfg.chassis_com_x, 0.0, zc))
+    box = chassis.add_geom(name="chassis", type=G.mjGEOM_BOX, size=[0.5 * sx, 0.5 * sy, 0.5 * sz],
+                           pos=[0.0, 0.0, zc], rgba=[0.85, 0.85, 0.8, 1.0])  # fmt: skip
+    rover_contact(box)
     chassis.add_site(name="imu", pos=[0.0, 0.0, zc], size=[0.03, 0.0, 0.0])
     side(True)
     side(False)
@@ -206,6 +226,16 @@ def build_spec(
             a.set_to_position(kp=cfg.steer_kp, kv=0.2 * cfg.steer_kp)
             a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             a.forcerange = [-cfg.steer_torque_limit, cfg.steer_torque_limit]
+    ki = cfg.drive_ki(g.theta_dot_max)
+    for n in WHEEL_KEYS:
+        # the servo's integral part: activation act' = ctrl (the integrated rate command, a wheel angle
+        # target), torque ki (act - q) = ki * integral of the rate error
+        a = spec.add_actuator(name=f"drive_i_{n}", target=f"drive_{n}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        a.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        a.gainprm[0] = ki
+        a.biasprm[0:3] = [0.0, -ki, 0.0]
     for n in WHEEL_KEYS:
         spec.add_sensor(name=f"touch_{n}", type=mujoco.mjtSensor.mjSENS_TOUCH,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"touch_{n}")  # fmt: skip

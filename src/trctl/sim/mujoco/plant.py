@@ -78,13 +78,21 @@ class Plant:
         self._q_steer = np.array([m.jnt_qposadr[jid(f"steer_{names[i]}")] for i in self._steer_wheels])
         self._a_drive = np.arange(6)
         self._a_steer = 6 + np.arange(len(self._steer_wheels))
+        self._a_int = 6 + len(self._steer_wheels) + np.arange(6)  # the servos' integral parts
+        self._act_int = np.array([m.actuator_actadr[a] for a in self._a_int])
         self._kv = float(m.actuator_gainprm[0, 0])
+        ki = float(m.actuator_gainprm[self._a_int[0], 0])
+        # anti-windup: the integral part alone never asks for more than the torque limit
+        self._lag_max = self.cfg.drive_torque_limit / ki if ki > 0 else 0.0
         self._chassis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "chassis")
         self._imu = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._chassis_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "chassis")
-        self.geom_wheel = np.full(m.ngeom, -1, dtype=int)
-        for i, n in enumerate(names):
-            self.geom_wheel[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"tyre_{n}")] = i
+        self._wheel_body = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"wheel_{n}") for n in names]
+        )
+        self.geom_wheel = np.full(m.ngeom, -1, dtype=int)  # wheel index of each geom (tyre, grousers)
+        for i, b in enumerate(self._wheel_body):
+            self.geom_wheel[(m.geom_bodyid == b) & (m.geom_contype > 0)] = i
         self._disabled: dict[int, str] = {}
         self._cmd_rate = np.zeros(6)
         self._bias = np.asarray(self.cfg.gyro_bias, dtype=float)
@@ -97,9 +105,6 @@ class Plant:
                 self._geom_crr[gid] = (
                     self.cfg.sand_rolling_resistance if patch.soft else self.cfg.rolling_resistance
                 )
-        self._wheel_body = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"wheel_{n}") for n in names]
-        )
         self._rr_on = bool(self._geom_crr.any())
         crr_used = np.unique(self._geom_crr[self._geom_crr > 0])
         # one surface kind (all hard or all sand): no need to find which geom each wheel touches
@@ -139,7 +144,7 @@ class Plant:
         qpos[0:3] = to_mujoco([x, y, -(h + clearance)])
         qpos[3:7] = quat_of_yaw(yaw)
         self._cmd_rate[:] = 0.0
-        self.data.ctrl[:] = 0.0
+        self.data.ctrl[:] = 0.0  # mj_resetData also zeroed the integral parts' activations
         self._rr_left = 0  # mj_resetData cleared the applied moments
         mj.mj_forward(self.model, self.data)
 
@@ -156,8 +161,9 @@ class Plant:
             raise ValueError(f"disable_wheel: mode must be 'locked' or 'free', got {mode!r}")
         self._disabled[wheel] = mode
         if mode == "free":
-            self.model.actuator_gainprm[wheel, 0] = 0.0
-            self.model.actuator_biasprm[wheel, 2] = 0.0
+            for a in (wheel, self._a_int[wheel]):  # both parts of the servo
+                self.model.actuator_gainprm[a, 0] = 0.0
+                self.model.actuator_biasprm[a, 0:3] = 0.0
             self._free[wheel] = True
         self.command(self._cmd_rate, None)
 
@@ -167,14 +173,23 @@ class Plant:
 
     def command(self, theta_dot: np.ndarray, psi: np.ndarray | None) -> None:
         """Set the six wheel-rate targets (rad/s, §8) and, if given, the steering targets (6,) (rad,
-        §4; middle entries ignored). Non-finite rates are refused (held at their previous value)."""
+        §4; middle entries ignored). Non-finite rates are refused (held at their previous value).
+
+        Parameters: ``theta_dot`` — (6,) rates; ``psi`` — (6,) steering angles or None (unchanged).
+        The servos' integrated targets are kept within the lag at which the integral part alone reaches
+        the torque limit (anti-windup, applied once per command rather than every physics step)."""
         td = np.asarray(theta_dot, dtype=float).reshape(6)
         ok = np.isfinite(td)
         self._cmd_rate = np.where(ok, td, self._cmd_rate)
         rate = self._cmd_rate.copy()
-        for i, mode in self._disabled.items():
-            rate[i] = 0.0 if mode == "locked" else 0.0
-        self.data.ctrl[self._a_drive] = rate
+        for i in self._disabled:  # locked: held at rate 0; free: no torque whatever the target
+            rate[i] = 0.0
+        d = self.data
+        d.ctrl[self._a_drive] = rate
+        d.ctrl[self._a_int] = rate
+        if self._lag_max > 0:
+            q = d.qpos[self._q_drive]
+            d.act[self._act_int] = np.clip(d.act[self._act_int], q - self._lag_max, q + self._lag_max)
         if psi is not None:
             ps = np.asarray(psi, dtype=float).reshape(6)[self._steer_wheels]
             lim = self.geom.steer_limit
@@ -250,7 +265,8 @@ class Plant:
         return np.where(w > 0, (onehot @ (fn * self._geom_crr[other])) / np.where(w > 0, w, 1.0), 0.0)
 
     def wheel_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(normal, tangential, resultant) ground force on each wheel, N (see ``Sensors``)."""
+        """(normal, tangential, resultant) ground force on each wheel, N (see ``Sensors``); the hub
+        loads follow in ``read``'s row (``RAW.hub``)."""
         r = self._raw
         self._read_forces(r)
         return r[RAW.normal].copy(), r[RAW.tangential].copy(), r[RAW.resultant].copy()
@@ -259,8 +275,21 @@ class Plant:
         d = self.data
         c, chassis = self._wheel_contacts()
         row[RAW.chassis] = float(chassis)
+        b = self._wheel_body
+        # wheel centre velocity and spin (world, MuJoCo axes) from the com-based velocities of the step
+        cv = d.cvel[b]
+        w_abs = cv[:, 0:3]
+        v_c = cv[:, 3:6] + np.cross(w_abs, d.xpos[b] - d.subtree_com[self._chassis])
+        axle = d.xmat[b][:, 1::3]  # column y of each wheel's rotation: its hinge axis
+        row[RAW.rim_speed] = (w_abs * axle).sum(axis=1) * self.geom.R_w
+        # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
+        # includes the wheel's weight and inertia, unlike the contact resultant)
+        self._mj.mj_rnePostConstraint(self.model, d)
+        hub = d.cfrc_int[b, 3:6]
+        row[RAW.hub] = np.sqrt((hub * hub).sum(axis=1))
         if c is None:
             row[RAW.normal] = row[RAW.tangential] = row[RAW.resultant] = 0.0
+            row[RAW.ground_speed] = np.nan
             return
         onehot, sel, _, first, adr = c
         # elliptic cone: (normal, t1, t2) in the contact frame, whose rows are world axes; the normal
@@ -279,6 +308,13 @@ class Plant:
         row[RAW.normal] = per[:, 6]
         row[RAW.tangential] = np.sqrt((tang * tang).sum(axis=1))
         row[RAW.resultant] = np.sqrt((tot * tot).sum(axis=1))
+        # slip truth: the wheel centre's speed along the contact tangent (rolling direction in the
+        # contact plane: axle x normal), the ground being at rest; NaN for a wheel off the ground
+        tdir = np.cross(axle, nvec)
+        tn = np.sqrt((tdir * tdir).sum(axis=1))
+        ok = per[:, 6] > 1e-6
+        vt = (v_c * tdir).sum(axis=1) / np.where(ok, tn, 1.0)
+        row[RAW.ground_speed] = np.where(ok & (tn > 0), vt, np.nan)
 
     def chassis_in_contact(self) -> bool:
         d = self.data
@@ -309,7 +345,7 @@ class Plant:
         psi[self._ang_wheels] = q[self._q_steer]
         r[RAW.wheel_angle] = q[self._q_drive]
         r[RAW.wheel_rate] = v[self._v_drive]
-        tq = d.actuator_force[self._a_drive]
+        tq = d.qfrc_actuator[self._v_drive]  # both servo parts, after the joint's torque limit
         r[RAW.torque] = np.where(self._free, 0.0, tq)
         self._read_forces(r)
         return r
@@ -342,7 +378,7 @@ class Plant:
             wheel_angle=d["wheel_angle"][0], wheel_rate=d["wheel_rate"][0], drive_torque=d["torque"][0],
             drive_current=d["current"][0], normal_force=d["normal"][0], tangential_force=d["tangential"][0],
             resultant_force=d["resultant"][0], position=d["position"][0], velocity=d["velocity"][0],
-            chassis_contact=bool(raw[RAW.chassis]),
+            chassis_contact=bool(raw[RAW.chassis]), hub_force=d["hub"][0],
         )  # fmt: skip
 
     def wheel_centres(self) -> np.ndarray:

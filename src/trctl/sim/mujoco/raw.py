@@ -27,7 +27,10 @@ class RawLayout(NamedTuple):
     joint linear velocity (world) and angular velocity (body); ``beta``, ``rocker_right``, ``beta_dot``
     the rockers; ``rho``, ``rho_dot`` the bogies (2); ``psi`` steering angles (0 on fixed wheels);
     ``wheel_angle``, ``wheel_rate``, ``torque`` the drives; ``normal``, ``tangential``, ``resultant``
-    the per-wheel ground contact forces (``Sensors``); ``chassis`` 1 while the chassis touches ground.
+    the per-wheel ground contact forces (``Sensors``); ``hub`` the hub load cells' force magnitudes;
+    ``rim_speed`` the wheel's spin about its axle times ``R_w`` and ``ground_speed`` the wheel centre's
+    speed along the contact tangent (NaN off the ground), m/s; ``chassis`` 1 while the chassis touches
+    ground.
     One-column fields are column indices (int), the others column slices.
     """
 
@@ -46,8 +49,11 @@ class RawLayout(NamedTuple):
     normal: slice = slice(45, 51)
     tangential: slice = slice(51, 57)
     resultant: slice = slice(57, 63)
-    chassis: int = 63
-    width: int = 64
+    hub: slice = slice(63, 69)
+    rim_speed: slice = slice(69, 75)
+    ground_speed: slice = slice(75, 81)
+    chassis: int = 81
+    width: int = 82
 
     def check(self) -> RawLayout:
         """The layout itself, once its fields are known to tile ``0 .. width`` in order."""
@@ -86,7 +92,9 @@ class Sensors:
     - ``drive_torque`` (N m) and ``drive_current`` (A, estimated, ``PlantConfig.current``).
     - ``normal_force``, ``tangential_force``, ``resultant_force``: ground contact on each wheel, N:
       the sum of the wheel's contact normal forces, the magnitude of the summed tangential force, and
-      the magnitude of the summed force vector (what a hub load cell reads).
+      the magnitude of the summed force vector (the contact resultant).
+    - ``hub_force``: the magnitude of the force each wheel's hub transmits to its link (what a hub load
+      cell reads: the contact force less the wheel's weight and inertia), N.
     - ``position``, ``velocity``: O in world axes (m) and its velocity in body axes (m/s): ground
       truth for slip and heading metrics.
     """
@@ -112,6 +120,7 @@ class Sensors:
     position: np.ndarray
     velocity: np.ndarray
     chassis_contact: bool = False
+    hub_force: np.ndarray = field(default_factory=lambda: np.zeros(6))
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -144,5 +153,7 @@ def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
         "wheel_angle": raw[:, L.wheel_angle].copy(), "wheel_rate": raw[:, L.wheel_rate].copy(),
         "torque": torque.copy(), "current": cfg.current(torque),
         "normal": raw[:, L.normal].copy(), "tangential": raw[:, L.tangential].copy(),
-        "resultant": raw[:, L.resultant].copy(), "chassis_contact": raw[:, L.chassis] > 0.5,
+        "resultant": raw[:, L.resultant].copy(), "hub": raw[:, L.hub].copy(),
+        "rim_speed": raw[:, L.rim_speed].copy(), "ground_speed": raw[:, L.ground_speed].copy(),
+        "chassis_contact": raw[:, L.chassis] > 0.5,
     }  # fmt: skip
