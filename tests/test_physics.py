@@ -130,13 +130,11 @@ def test_same_seed_gives_identical_numbers_and_noise_depends_on_seed():
     assert not np.array_equal(out[0][1], out[2][1])
 
 
-def test_bad_config_and_reversed_geometry_are_refused_clearly():
+def test_bad_config_is_refused_clearly():
     with pytest.raises(ValueError, match="timestep"):
         PlantConfig(timestep=0.05).validate()
     with pytest.raises(ValueError, match="mass"):
         PlantConfig(mass=float("nan")).validate()
-    with pytest.raises(ValueError, match="reversed"):
-        Plant(RoverGeometry.preset("osr"))
     p = Plant(G)
     p.place()
     p.command(np.full(6, 0.1), None)
@@ -581,3 +579,71 @@ def test_lifted_wheel_fraction_counts_driving_on_course_samples_under_one_newton
         }
 
     assert np.allclose(lifted_fraction([R()]), [1.0, 0.5, 0, 0, 0, 0])
+
+
+# ---------------------------------------------------------------------------------------------- any rover
+@pytest.mark.parametrize("name", ["osr", "perseverance"])
+def test_other_rovers_settle_with_all_wheels_loaded_in_their_own_frame(name):
+    g = RoverGeometry.preset(name)
+    cfg = PlantConfig.for_geometry(g)
+    p = Plant(g, cfg)
+    p.place(yaw=0.3)
+    p.settle(3.0)
+    s = p.sensors()
+    W = cfg.mass * cfg.gravity
+    assert np.all(s.normal_force > 0.1 * W / 6) and s.normal_force.sum() == pytest.approx(W, rel=1e-3)
+    assert s.yaw == pytest.approx(0.3, abs=1e-6)  # the user's heading, also for the reversed OSR
+    # the user's wheel order and frame: LF ahead and to the left of O, RR behind and to the right
+    c = p.wheel_centres() - s.position
+    R = np.array([[math.cos(0.3), math.sin(0.3)], [-math.sin(0.3), math.cos(0.3)]])  # world -> heading
+    xy = c[:, :2] @ R.T
+    assert np.allclose(xy, g.user_wheel_positions[:, :2], atol=0.02)
+    # a forward command moves the rover forward along its heading, all wheels turning forward
+    p.command(np.full(6, g.theta_dot_max), np.zeros(6))
+    p.step(512)
+    s = p.sensors()
+    assert s.velocity[0] > 0.8 * g.R_w * g.theta_dot_max and np.all(s.wheel_rate > 0)
+    if name == "osr":
+        assert cfg.mass < 20.0 and cfg.name.startswith("scarecrow-scaled")
+
+
+@pytest.mark.parametrize("name", ["osr", "perseverance"])
+def test_trctl_lowers_the_torque_of_the_wheel_climbing_the_dome_on_other_rovers(name):
+    from trctl.sim.scenarios import run_scenario
+
+    g = RoverGeometry.preset(name)
+    tq = {}
+    for on in (False, True):
+        r, _ = run_scenario("dome-straight", geom=g, trctl=on)
+        s = r.samples
+        m = s["driving"]
+        assert not any(st["timeout"] for st in r.steps) and not s["chassis_contact"].any()
+        assert r.steps[0]["travelled"] > 0.9 * 3.0
+        tq[on] = np.abs(s["torque"][m]).mean(axis=0)
+    assert tq[True][1] < 0.9 * tq[False][1], tq  # RF crosses the dome
+
+
+def test_simulate_takes_rover_and_geometry_file_with_a_plant_table_and_names_bad_fields(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from trctl.cli import main
+
+    geo = tmp_path / "osr.toml"
+    RoverGeometry.preset("osr").save(geo)
+    geo.write_text(geo.read_text() + "\n[plant]\nchassis_com_x = 0.01\nwheel_mass = 0.2\n")
+    out = tmp_path / "o.parquet"
+    res = CliRunner().invoke(main, ["simulate", "--scenario", "flat-straight", "--geometry", str(geo),
+                                    "--length-scale", "0.1", "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    side = json.loads(out.with_suffix(".json").read_text())
+    assert side["rover"] == "osr" and side["plant"].startswith("scarecrow-scaled")
+    assert side["steps"][0]["travelled"] > 0.25
+    res = CliRunner().invoke(main, ["simulate", "--scenario", "flat-straight", "--rover", "perseverance",
+                                    "--length-scale", "0.05", "--out", str(tmp_path / "p.csv")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    geo.write_text(geo.read_text() + "masss = 3.0\n")
+    res = CliRunner().invoke(main, ["simulate", "--scenario", "flat-straight", "--geometry", str(geo),
+                                    "--out", str(out)])  # fmt: skip
+    assert res.exit_code != 0 and "masss" in res.output and "Traceback" not in res.output

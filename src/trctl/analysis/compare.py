@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,6 +85,8 @@ class Comparison:
     lifted_on: list[float] = field(default_factory=list)
     hub_off: list[float] = field(default_factory=list)  # per wheel, N
     hub_on: list[float] = field(default_factory=list)
+    current_off: list[float] = field(default_factory=list)  # per wheel, mean |drive current|, A
+    current_on: list[float] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -130,6 +133,11 @@ def lifted_fraction(results, threshold: float = LIFTED_N) -> np.ndarray:
     """
     v = _pool(results, "resultant")
     return (v < threshold).mean(axis=0) if v.shape[0] else np.full(6, np.nan)
+
+
+def _mean_abs(results, key: str) -> list[float]:
+    """Per-wheel mean |``key``| over the pooled samples, or [] when a result lacks it."""
+    return _pool(results, key).mean(0).tolist() if all(key in r.samples for r in results) else []
 
 
 def _table(lo: np.ndarray, ln: np.ndarray, to: np.ndarray, tn: np.ndarray, groups: dict) -> dict:
@@ -196,6 +204,7 @@ def compare_runs(off: list, on: list, scenario: str, R_w: float) -> Comparison:
         telemetry_mbit_per_m_off=_mbit_per_m(off), telemetry_mbit_per_m_on=_mbit_per_m(on),
         load_tables=tables, lifted_off=lifted_fraction(off).tolist(), lifted_on=lifted_fraction(on).tolist(),
         hub_off=ho.mean(0).tolist(), hub_on=hn.mean(0).tolist(),
+        current_off=_mean_abs(off, "current"), current_on=_mean_abs(on, "current"),
     )  # fmt: skip
 
 
@@ -238,6 +247,9 @@ def format_table(c: Comparison, paper: bool = True) -> str:
     for lab, arr in (("hub off N", c.hub_off), ("hub on N", c.hub_on)):
         if arr:
             lines.append(f"{lab:<11} " + " ".join(f"{v:7.1f}" for v in arr))
+    for lab, arr in (("|I| off A", c.current_off), ("|I| on A", c.current_on)):
+        if arr:
+            lines.append(f"{lab:<11} " + " ".join(f"{v:7.2f}" for v in arr))
     for lab, arr in (("lifted off%", c.lifted_off), ("lifted on %", c.lifted_on)):
         if arr:
             lines.append(f"{lab:<11} " + " ".join(f"{100 * v:7.1f}" for v in arr))
@@ -285,7 +297,7 @@ def plot_cdfs(off: list, on: list, out_dir: Path, wheel: int = 5) -> list[Path]:
     return paths
 
 
-def run_comparison(scenario: str, runs: int, plant: str = "scarecrow", length_scale: float = 1.0,
+def run_comparison(scenario: str, runs: int, plant: str | Any = "scarecrow", length_scale: float = 1.0,
                    progress: bool = True, geom=None) -> tuple[Comparison, list, list]:  # fmt: skip
     """Drive ``scenario`` ``runs`` times with TRCTL off and on (seeded runs 0..runs-1)."""
     from ..core.geometry import RoverGeometry

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from .options import load_geometry, with_geometry
+
 __all__ = ["compare"]
 
 
@@ -23,14 +25,25 @@ __all__ = ["compare"]
 @click.option(
     "--out", "out_dir", default="trctl-compare", show_default=True, type=click.Path(file_okay=False)
 )
-def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str) -> None:
-    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON."""
+@with_geometry
+def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str, preset: str,
+            geometry_file: str | None) -> None:  # fmt: skip
+    """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON.
+
+    ``--rover``/``--geometry``: any rover; the plant is ``--plant`` scaled to it with the geometry
+    file's ``[plant]`` table applied."""
     from ..analysis.compare import format_table, plot_cdfs, run_comparison
+    from ..sim.mujoco import PlantConfig
     from ..sim.scenarios import scenario_names
 
     if scenario not in scenario_names():
         raise click.ClickException(f"unknown scenario {scenario!r}; choose one of {scenario_names()}")
-    c, off, on = run_comparison(scenario, runs, plant, length_scale)
+    g = load_geometry(preset, geometry_file)
+    try:
+        cfg = PlantConfig.for_geometry_file(g, geometry_file, plant)
+        c, off, on = run_comparison(scenario, runs, cfg, length_scale, geom=g)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     click.echo(format_table(c))

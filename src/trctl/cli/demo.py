@@ -74,12 +74,15 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
         from pathlib import Path
 
         from ..analysis.compare import format_table, plot_cdfs, run_comparison
+        from ..sim.mujoco import PlantConfig
 
-        if g.reversed:
-            raise click.ClickException("the physics testbed does not support reversed rovers; use --quick")
-        click.echo(f"complex terrain: 10 m arc over 18 rock tiles, {g.name} geometry, Scarecrow plant, "
-                   f"{runs} run(s) each with TRCTL off and on")  # fmt: skip
-        c, off, on = run_comparison("complex-terrain", runs, geom=g)
+        try:
+            cfg = PlantConfig.for_geometry_file(g, geometry_file)
+        except ValueError as e:
+            raise click.ClickException(str(e)) from None
+        click.echo(f"complex terrain: 10 m arc over 18 rock tiles on loose soil, {g.name} geometry, "
+                   f"plant {cfg.name}, {runs} run(s) each with TRCTL off and on")  # fmt: skip
+        c, off, on = run_comparison("complex-terrain", runs, cfg, geom=g)
         click.echo(format_table(c))
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from .options import load_geometry, with_geometry
+
 __all__ = ["simulate"]
 
 
@@ -27,26 +29,34 @@ __all__ = ["simulate"]
 )
 @click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
               help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
+@with_geometry
 def simulate(scenario: str, trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
-             out_path: str, plot_path: str | None) -> None:  # fmt: skip
+             out_path: str, plot_path: str | None, preset: str,
+             geometry_file: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
-    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it."""
+    ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it.
+    ``--rover``/``--geometry``: any rover, reversed ones too; the plant is ``--plant`` scaled to it, with
+    the geometry file's ``[plant]`` table applied (``PlantConfig.for_geometry_file``)."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
     from ..sim.drive import telemetry_table
+    from ..sim.mujoco import PlantConfig
     from ..sim.scenarios import get, run_scenario
 
+    g = load_geometry(preset, geometry_file)
     try:
         sc = get(scenario)
+        cfg = PlantConfig.for_geometry_file(g, geometry_file, plant)
+        r, p = run_scenario(sc, geom=g, plant=cfg, trctl=trctl_on, wheelie=wheelie, run=run_idx,
+                            length_scale=length_scale)  # fmt: skip
     except ValueError as e:
         raise click.ClickException(str(e)) from None
-    r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                        length_scale=length_scale)  # fmt: skip
     out = Path(out_path)
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "steps": r.steps}  # fmt: skip
+               "wheelie_suppression": wheelie, "plant": cfg.name, "rover": g.name, "run": run_idx,
+               "steps": r.steps}  # fmt: skip
     if out.suffix.lower() == ".npz":
         np.savez_compressed(out, **r.samples)
     else:

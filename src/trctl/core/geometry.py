@@ -269,7 +269,8 @@ class RoverGeometry:
 
     @classmethod
     def load(cls, path: str | Path) -> RoverGeometry:
-        """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table)."""
+        """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table;
+        a ``[plant]`` table is left to ``trctl.sim.mujoco.PlantConfig.for_geometry_file``)."""
         p = Path(path)
         try:
             data = tomllib.loads(p.read_text())
@@ -277,6 +278,8 @@ class RoverGeometry:
             raise ValueError(f"{p}: no such geometry file") from None
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"{p}: not valid TOML ({e})") from None
+        # a [plant] table holds the physics testbed's parameters (trctl.sim.mujoco.PlantConfig), not geometry
+        data = {k: v for k, v in data.items() if not (k == "plant" and isinstance(v, dict))}
         if "geometry" in data and isinstance(data["geometry"], dict) and len(data) == 1:
             data = data["geometry"]
         return cls.from_dict(data, source=str(p))

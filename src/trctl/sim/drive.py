@@ -32,6 +32,7 @@ import numpy as np
 from .. import DriveCommand, planar_rates
 from ..control.controller import Controller, ControllerSample, DriveStep
 from ..control.params import ControllerParams
+from ..core import frames
 from ..io import telemetry as tl
 from .mujoco import RAW, Plant
 from .mujoco.frames import heading_from_qroot
@@ -241,7 +242,10 @@ class _Loop:
 
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
-        return heading_from_qroot(self.last[RAW.qroot])
+        pos, yaw = heading_from_qroot(self.last[RAW.qroot])
+        if self.plant.geom.reversed:  # the internal model faces the user's rear (conventions §9)
+            yaw = _wrap(float(frames.attitude_out(self.plant.geom, 0.0, 0.0, yaw)[2]))
+        return pos, yaw
 
 
 def run_drive(
@@ -285,7 +289,7 @@ def run_drive(
         t_end = plant.time + 20.0
         while plant.time < t_end:
             L.cycle(None, pr.psi)
-            if np.max(np.abs(L.last[RAW.psi] - pr.psi)) < o.steer_tolerance:
+            if np.max(np.abs(frames.wheels_in(g, L.last[RAW.psi], odd=False) - pr.psi)) < o.steer_tolerance:
                 break
         # driving phase: the controller drives the step until it reports it done or timed out
         t0 = plant.time

@@ -256,12 +256,13 @@ def run_scenario(
     soft_below: float = 0.7,
 ) -> tuple[DriveResult, Plant]:
     """Build, settle and drive one scenario (module docstring). ``length_scale`` shortens the drive
-    (a CI smoke run); the terrain of ``complex-terrain`` is the same for every run (its seed is fixed)
+    (a CI smoke run); a preset name for ``plant`` is scaled to the rover (``PlantConfig.for_geometry``);
+    the terrain of ``complex-terrain`` is the same for every run (its seed is fixed)
     while the start pose and noise depend on ``run``. ``soft_below``: surfaces of lower friction get the
     soft soil contact (``patches_from_terrain``; 0 keeps every surface hard, for sensitivity studies)."""
     sc = get(scenario) if isinstance(scenario, str) else scenario
     g = geom or RoverGeometry.preset("curiosity")
-    cfg = PlantConfig.preset(plant) if isinstance(plant, str) else plant
+    cfg = PlantConfig.for_geometry(g, plant) if isinstance(plant, str) else plant
     if sc.name == "wheelie":
         terr = wheelie_terrain(g)
     else:

@@ -87,13 +87,15 @@ class PlantConfig:
     grousers: int = 0  # per wheel, thin boxes across the tread; 0: smooth cylinders
     grouser_height: float = 0.0075  # m
     grouser_thickness: float = 0.005  # m
+    size_scale: float = 1.0  # lengths relative to Scarecrow's: scales the fixed link inertias (x^5)
     gyro_noise: float = 0.0
     gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     angle_noise: float = 0.0
 
     def validate(self) -> PlantConfig:
         positive = ("mass", "gravity", "wheel_mass", "wheel_width", "steer_mass", "rocker_mass",
-                    "bogie_mass", "timestep", "drive_torque_limit", "drive_rate_error", "steer_kp",
+                    "bogie_mass", "timestep", "drive_torque_limit", "size_scale", "drive_rate_error",
+                    "steer_kp",
                     "steer_torque_limit", "friction", "impratio", "motor_kt", "gear_ratio",
                     "gear_efficiency", "chassis_bottom")  # fmt: skip
         for n in positive:
@@ -196,6 +198,63 @@ class PlantConfig:
             return replace(start, **changes).validate()
         except ValueError as e:
             raise ValueError(str(e).replace("PlantConfig.", "[plant].", 1)) from None
+
+    @classmethod
+    def for_geometry(
+        cls, geom: Any, base: PlantConfig | str = "scarecrow", table: Mapping[str, Any] | None = None
+    ) -> PlantConfig:
+        """The plant of rover ``geom``: ``base`` scaled to its size, then a ``[plant]`` ``table`` applied.
+
+        Parameters: ``geom`` — a ``RoverGeometry``; ``base`` — a config or preset name (Scarecrow,
+        sized for Curiosity's geometry, wheel radius 0.25 m); ``table`` — fields to set
+        (``from_dict``), e.g. the geometry file's ``[plant]`` table. Scaling (a stated default, not a
+        measurement): with ``s = R_w / 0.25 m``, lengths x s, masses x s^3, torques and suspension
+        losses x s^4 (weight x lever), the reflected motor inertia x s^5; a rover within 10 % of
+        Curiosity's size keeps ``base`` unscaled.
+        """
+        cfg = base if isinstance(base, PlantConfig) else cls.preset(base)
+        s = float(geom.R_w) / 0.25
+        if abs(s - 1.0) > 0.1:
+            cfg = replace(
+                cfg, name=f"{cfg.name}-scaled-{s:.2f}", size_scale=cfg.size_scale * s,
+                mass=cfg.mass * s**3, wheel_mass=cfg.wheel_mass * s**3, steer_mass=cfg.steer_mass * s**3,
+                rocker_mass=cfg.rocker_mass * s**3, bogie_mass=cfg.bogie_mass * s**3,
+                wheel_width=cfg.wheel_width * s, chassis_bottom=cfg.chassis_bottom * s,
+                chassis_size=tuple(v * s for v in cfg.chassis_size),  # type: ignore[arg-type]
+                chassis_com_x=cfg.chassis_com_x * s,
+                drive_torque_limit=cfg.drive_torque_limit * s**4, steer_kp=cfg.steer_kp * s**4,
+                steer_torque_limit=cfg.steer_torque_limit * s**4,
+                suspension_damping=cfg.suspension_damping * s**4,
+                suspension_frictionloss=cfg.suspension_frictionloss * s**4,
+                wheel_armature=cfg.wheel_armature * s**5, motor_kt=cfg.motor_kt * s**4,
+                grouser_height=cfg.grouser_height * s, grouser_thickness=cfg.grouser_thickness * s,
+            ).validate()  # fmt: skip
+        return cls.from_dict(table, base=cfg) if table else cfg
+
+    @classmethod
+    def for_geometry_file(
+        cls, geom: Any, path: str | None, base: PlantConfig | str = "scarecrow"
+    ) -> PlantConfig:
+        """``for_geometry`` with the ``[plant]`` table of geometry file ``path``, if it has one.
+
+        Parameters: ``geom`` — the rover loaded from ``path`` (or a preset when ``path`` is None);
+        ``path`` — the geometry TOML file or None; ``base`` — config or preset name to scale.
+        Errors name the file and the field.
+        """
+        table = None
+        if path:
+            import tomllib
+            from pathlib import Path
+
+            try:
+                data = tomllib.loads(Path(path).read_text())
+            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+                raise ValueError(f"{path}: cannot read its [plant] table ({e})") from None
+            table = data.get("plant")
+        try:
+            return cls.for_geometry(geom, base, table)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}" if path else str(e)) from None
 
     def drive_kv(self, theta_dot_max: float) -> float:
         """Velocity-servo gain, N m s / rad: the torque limit costs ``drive_rate_error`` of the cap.

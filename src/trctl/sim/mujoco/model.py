@@ -81,18 +81,15 @@ def build_spec(
 ) -> tuple[Any, list[np.ndarray]]:
     """The ``mujoco.MjSpec`` of rover ``geom`` with parameters ``cfg`` on ground ``patches``.
 
-    Parameters: ``geom`` — the rover (conventions §5; reversed rovers, §9, are refused); ``cfg`` — the
+    Parameters: ``geom`` — the rover (conventions §5; a reversed rover, §9, is built in its internal
+    frame, which ``Plant`` places turned by pi and converts at its boundary); ``cfg`` — the
     plant (default ``PlantConfig()``); ``patches`` — the ground (default a flat plane of
     ``cfg.friction``). Returns the spec and the height-field data for ``compile_model``.
     """
     import mujoco
 
-    if geom.reversed:
-        raise ValueError(
-            f"geometry {geom.name!r}: reversed rovers (conventions §9) are not supported by the physics "
-            "testbed yet"
-        )
     cfg = (cfg or PlantConfig()).validate()
+    k5 = cfg.size_scale**5  # link inertias (kg m^2) and steering damping scale as mass x length^2
     patches = patches if patches is not None else [SurfacePatch("plane", friction=cfg.friction)]
     g = geom
     c, s = math.cos, math.sin
@@ -166,9 +163,9 @@ def build_spec(
         n = WHEEL_KEYS[i]
         b = parent.add_body(name=f"corner_{n}", pos=list(pos_mj))
         if g.steerable[i]:
-            _inertial(b, cfg.steer_mass, [0.05, 0.05, 0.05], (0.0, 0.0, Rw))
+            _inertial(b, cfg.steer_mass, [0.05 * k5] * 3, (0.0, 0.0, Rw))
             b.add_joint(name=f"steer_{n}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, -1.0],
-                        range=[-g.steer_limit, g.steer_limit], damping=20.0)  # fmt: skip
+                        range=[-g.steer_limit, g.steer_limit], damping=20.0 * k5)  # fmt: skip
             _visual(b, [0.0, 0.0, 0.02, 0.0, 0.0, Rw + 0.1], 0.03, [0.8, 0.8, 0.8, 1.0])
         wheel(b, i)
 
@@ -184,7 +181,7 @@ def build_spec(
         BA5 = np.array([-g.l_br * c(g.kappa4), sg * (g.Y_or - y_piv), -g.l_br * s(g.kappa4)])
         xz = np.array([1.0, 0.0, 1.0])
         rk = chassis.add_body(name=f"rocker_{L}", pos=list(D))
-        _inertial(rk, cfg.rocker_mass, [0.8, 0.8, 0.1], 0.4 * DA)
+        _inertial(rk, cfg.rocker_mass, [0.8 * k5, 0.8 * k5, 0.1 * k5], 0.4 * DA)
         rk.add_joint(name=f"rocker_{L}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, -1.0, 0.0],
                      range=[-g.beta_limit, g.beta_limit], damping=cfg.suspension_damping,
                      frictionloss=cfg.suspension_frictionloss)  # fmt: skip
@@ -192,7 +189,7 @@ def build_spec(
         _visual(rk, [0.0, 0.0, 0.0, *DB], 0.04, _LINK)
         corner(rk, iF, DA)
         bg = rk.add_body(name=f"bogie_{L}", pos=list(DB))
-        _inertial(bg, cfg.bogie_mass, [0.4, 0.4, 0.05])
+        _inertial(bg, cfg.bogie_mass, [0.4 * k5, 0.4 * k5, 0.05 * k5])
         bg.add_joint(name=f"bogie_{L}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, -1.0, 0.0],
                      range=[-g.rho_limit, g.rho_limit], damping=cfg.suspension_damping,
                      frictionloss=cfg.suspension_frictionloss)  # fmt: skip

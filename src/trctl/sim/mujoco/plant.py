@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...core import frames
 from ...core.geometry import RoverGeometry
 from ...core.rotations import rotation_zyx
 from .config import PlantConfig
@@ -137,6 +138,7 @@ class Plant:
         highest terrain under them; all joints at 0."""
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
+        yaw = float(frames.yaw_in(self.geom, yaw))  # the internal model's heading (§9)
         z = np.zeros(1)
         w = self.geom.wheel_positions @ rotation_zyx(z, z, np.array([yaw]))[0].T  # level, heading yaw
         h = max(self.ground_height(x + a, y + b) for a, b in zip(w[:, 0], w[:, 1], strict=True))
@@ -155,16 +157,18 @@ class Plant:
 
     # ------------------------------------------------------------------ commands
     def disable_wheel(self, wheel: int, mode: str = "locked") -> None:
+        """Fail drive ``wheel`` (0..5, the user's wheel order): ``mode`` ``"locked"`` or ``"free"``."""
         if not 0 <= wheel < 6:
             raise ValueError(f"disable_wheel: wheel index must be 0..5, got {wheel}")
         if mode not in ("locked", "free"):
             raise ValueError(f"disable_wheel: mode must be 'locked' or 'free', got {mode!r}")
         self._disabled[wheel] = mode
+        k = int(frames.wheel_index_out(self.geom, np.array(wheel)))  # the internal model's wheel (§9)
         if mode == "free":
-            for a in (wheel, self._a_int[wheel]):  # both parts of the servo
+            for a in (k, self._a_int[k]):  # both parts of the servo
                 self.model.actuator_gainprm[a, 0] = 0.0
                 self.model.actuator_biasprm[a, 0:3] = 0.0
-            self._free[wheel] = True
+            self._free[k] = True
         self.command(self._cmd_rate, None)
 
     @property
@@ -180,10 +184,11 @@ class Plant:
         the torque limit (anti-windup, applied once per command rather than every physics step)."""
         td = np.asarray(theta_dot, dtype=float).reshape(6)
         ok = np.isfinite(td)
-        self._cmd_rate = np.where(ok, td, self._cmd_rate)
+        self._cmd_rate = np.where(ok, td, self._cmd_rate)  # the user's frame
         rate = self._cmd_rate.copy()
         for i in self._disabled:  # locked: held at rate 0; free: no torque whatever the target
             rate[i] = 0.0
+        rate = frames.wheels_in(self.geom, rate, odd=True)
         d = self.data
         d.ctrl[self._a_drive] = rate
         d.ctrl[self._a_int] = rate
@@ -191,7 +196,8 @@ class Plant:
             q = d.qpos[self._q_drive]
             d.act[self._act_int] = np.clip(d.act[self._act_int], q - self._lag_max, q + self._lag_max)
         if psi is not None:
-            ps = np.asarray(psi, dtype=float).reshape(6)[self._steer_wheels]
+            ps = frames.wheels_in(self.geom, np.asarray(psi, dtype=float).reshape(6), odd=False)
+            ps = ps[self._steer_wheels]
             lim = self.geom.steer_limit
             cur = self.data.ctrl[self._a_steer]
             self.data.ctrl[self._a_steer] = np.where(np.isfinite(ps), np.clip(ps, -lim, lim), cur)
@@ -353,14 +359,14 @@ class Plant:
     def decode(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         """Stacked raw samples (N, ``RAW.width``) in trctl frames (conventions §2, §4, §8, §10), keyed
         like ``Sensors`` (``omega`` without noise or bias, ``current`` from ``PlantConfig.current``)."""
-        return decode_raw(raw, self.cfg)
+        return decode_raw(raw, self.cfg, self.geom)
 
     def sensors(self, raw: np.ndarray | None = None) -> Sensors:
         """Read one sample (noise from the plant's seeded generator); ``raw``: a row ``read`` has just
         taken of the current state, to skip reading it again."""
         cfg = self.cfg
         raw = self.read(self._raw) if raw is None else raw
-        d = decode_raw(raw[None, :], cfg)
+        d = decode_raw(raw[None, :], cfg, self.geom)
         omega = d["omega"][0] + self._bias
         beta = float(d["beta"][0])
         rho = d["rho"][0]
@@ -388,4 +394,4 @@ class Plant:
         for i, n in enumerate(WHEEL_KEYS):
             b = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_BODY, f"wheel_{n}")
             out[i] = from_mujoco(self.data.xpos[b])
-        return out
+        return frames.wheels_axis1(self.geom, out[None])[0]

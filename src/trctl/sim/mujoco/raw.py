@@ -16,7 +16,7 @@ from ...core.rotations import euler_zyx
 from .config import PlantConfig
 from .frames import from_mujoco, pose_from_qroot
 
-__all__ = ["RawLayout", "RAW", "RAW_WIDTH", "Sensors", "decode_raw"]
+__all__ = ["RawLayout", "RAW", "RAW_WIDTH", "Sensors", "decode_raw", "to_user_frame"]
 
 
 class RawLayout(NamedTuple):
@@ -124,11 +124,41 @@ class Sensors:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
+#: Per-wheel sample keys whose sign follows the wheel's spin sense (odd under a rover's reversal, §9).
+_ODD_WHEELS = ("wheel_angle", "wheel_rate", "torque", "current", "rim_speed", "ground_speed")
+_EVEN_WHEELS = ("psi", "normal", "tangential", "resultant", "hub")
+
+
+def to_user_frame(d: dict[str, np.ndarray], geom: Any) -> dict[str, np.ndarray]:
+    """Decoded samples of a reversed rover's internal (paper-frame) model in the user's frame (§9),
+    through ``trctl.core.frames``; other rovers' samples are returned unchanged.
+
+    Parameters: ``d`` — ``decode_raw`` output (modified in place); ``geom`` — the rover.
+    """
+    if not getattr(geom, "reversed", False):
+        return d
+    from ...core import frames
+
+    for k in _ODD_WHEELS:
+        d[k] = frames.wheels_axis1(geom, d[k], odd=True)
+    for k in _EVEN_WHEELS:
+        d[k] = frames.wheels_axis1(geom, d[k])
+    d["omega"] = frames.vector_out(geom, d["omega"])
+    d["velocity"] = frames.vector_out(geom, d["velocity"])
+    _, _, _, d["rho"], d["rho_dot"], _ = frames.arrays_in(
+        geom, d["omega"], d["beta"], d["beta_dot"], d["rho"], d["rho_dot"], d["psi"]
+    )
+    d["roll"], d["pitch"], yaw = frames.attitude_out(geom, d["roll"], d["pitch"], d["yaw"])
+    d["yaw"] = (yaw + np.pi) % (2 * np.pi) - np.pi
+    return d
+
+
+def decode_raw(raw: np.ndarray, cfg: PlantConfig, geom: Any = None) -> dict[str, np.ndarray]:
     """Raw samples (N, ``RAW.width``) to trctl frames (conventions §2, §4, §8, §10), vectorised over N.
 
-    Parameters: ``raw`` — stacked rows of ``Plant.read``; ``cfg`` — the plant (its current model).
-    Keys as ``Sensors`` (``omega`` without noise or bias, ``current`` from ``PlantConfig.current``).
+    Parameters: ``raw`` — stacked rows of ``Plant.read``; ``cfg`` — the plant (its current model);
+    ``geom`` — the rover, for a reversed one's user frame (``to_user_frame``). Keys as ``Sensors``
+    (``omega`` without noise or bias, ``current`` from ``PlantConfig.current``).
     """
     L = RAW
     raw = np.asarray(raw, dtype=float).reshape(-1, L.width)
@@ -141,7 +171,7 @@ def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
     def one(c: int) -> np.ndarray:
         return raw[:, c].copy()
 
-    return {
+    out = {
         "t": one(L.t),
         "position": pos,
         "velocity": np.einsum("nji,nj->ni", R, v_world),  # R^T v
@@ -157,3 +187,4 @@ def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
         "rim_speed": raw[:, L.rim_speed].copy(), "ground_speed": raw[:, L.ground_speed].copy(),
         "chassis_contact": raw[:, L.chassis] > 0.5,
     }  # fmt: skip
+    return to_user_frame(out, geom)
