@@ -477,8 +477,8 @@ def test_verbs_take_a_packaged_sequence_by_name(tmp_path, monkeypatch):
 
 def test_simulate_plan_bad_inputs_are_one_line(tmp_path):
     pytest.importorskip("mujoco")
-    f = tmp_path / "osr.toml"
-    seq_of(Arc(0.2), rover="osr").save(f)
+    f = tmp_path / "bad.toml"
+    f.write_text('[sequence]\nrover = "curiosity"\n\n[[step]]\nkind = "arc"\nlength = -1.0\n')
     for args in (["--plan", str(f)], ["--plan", str(tmp_path / "none.toml")], ["--terrain", "flat"]):
         r = CliRunner().invoke(main, ["simulate", *args, "--out", str(tmp_path / "x.parquet")])
         assert r.exit_code in (1, 2) and "Traceback" not in r.output, (args, r.output)

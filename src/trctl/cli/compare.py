@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from .options import load_geometry, with_geometry
+
 __all__ = ["compare"]
 
 
@@ -25,16 +27,26 @@ __all__ = ["compare"]
 @click.option("--algorithms", default=None,
               help="Comma-separated rate laws side by side instead of off vs on: planar, adaptive, "
               "torque_feedback, torque_feedback_traction, each optionally +measured_velocity.")  # fmt: skip
+@with_geometry
 def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: str,
-            algorithms: str | None) -> None:  # fmt: skip
+            algorithms: str | None, preset: str, geometry_file: str | None) -> None:  # fmt: skip
     """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON. With
-    ``--algorithms`` the named rate laws side by side (same seeds), table and JSON."""
+    ``--algorithms`` the named rate laws side by side (same seeds), table and JSON.
+
+    ``--rover``/``--geometry``: any rover; the plant is ``--plant`` scaled to it with the geometry
+    file's ``[plant]`` table applied."""
     from ..analysis.compare import format_table, plot_cdfs, run_comparison
     from ..io.strict_json import dumps
+    from ..sim.mujoco import PlantConfig
     from ..sim.scenarios import scenario_names
 
     if scenario not in scenario_names():
         raise click.ClickException(f"unknown scenario {scenario!r}; choose one of {scenario_names()}")
+    g = load_geometry(preset, geometry_file)
+    try:
+        cfg = PlantConfig.for_geometry_file(g, geometry_file, plant)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
     if algorithms is not None:
         from ..analysis.algorithms import algorithm_options, format_algorithms, run_algorithms
 
@@ -44,7 +56,7 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
                 algorithm_options(a)
         except ValueError as e:
             raise click.ClickException(str(e)) from None
-        res = run_algorithms(scenario, names, runs, plant=plant, length_scale=length_scale)
+        res = run_algorithms(scenario, names, runs, geom=g, plant=cfg, length_scale=length_scale)
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         click.echo(format_algorithms(res))
@@ -53,7 +65,10 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
         )
         click.echo(f"wrote {out / 'algorithms.json'}")
         return
-    c, off, on = run_comparison(scenario, runs, plant, length_scale)
+    try:
+        c, off, on = run_comparison(scenario, runs, cfg, length_scale, geom=g)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     click.echo(format_table(c))

@@ -8,6 +8,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from .options import load_geometry, with_geometry
+
 __all__ = ["simulate"]
 
 
@@ -35,9 +37,11 @@ __all__ = ["simulate"]
               "extension, .parquet for .npz).")  # fmt: skip
 @click.option("--plot", "plot_path", default=None, type=click.Path(dir_okay=False),
               help="Also write a PNG: bogie angle, LM load and current, wheelie flag.")  # fmt: skip
+@with_geometry
 def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | None, terrain_file: str | None,
              trctl_on: bool, wheelie: bool, plant: str, run_idx: int, length_scale: float,
-             out_path: str, sensors_path: str | None, plot_path: str | None) -> None:  # fmt: skip
+             out_path: str, sensors_path: str | None, plot_path: str | None, preset: str,
+             geometry_file: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
@@ -48,11 +52,15 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
-    ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence."""
+    ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence.
+    ``--rover``/``--geometry``: any rover, reversed ones too (a sequence file names its own); the plant
+    is ``--plant`` scaled to it, with the geometry file's ``[plant]`` table applied
+    (``PlantConfig.for_geometry_file``)."""
     from ..analysis.compare import wheelie_counts
     from ..io.logs import write_table
     from ..io.strict_json import dumps
     from ..sim.drive import telemetry_table
+    from ..sim.mujoco import PlantConfig
     from ..sim.scenarios import get, run_scenario
 
     if scenario is None and plan_file is None:
@@ -60,6 +68,7 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     if (terrain_name or terrain_file) and plan_file is None:
         raise click.UsageError("--terrain and --terrain-file go with --plan")
     kw: dict = {}
+    g = load_geometry(preset, geometry_file)
     try:
         if plan_file is not None:
             from .. import terrain as T
@@ -80,20 +89,22 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
             elif terrain_name:
                 kw["terrain"] = T.make(terrain_name, geom=g)
             o = DriveOptions(trctl=trctl_on, wheelie=wheelie, params=seq.controller_params())
-            kw.update(geom=g, plan=primitives(seq), options=o)
+            kw.update(plan=primitives(seq), options=o)
         else:
             assert scenario is not None
             sc = get(scenario)
+        cfg = PlantConfig.for_geometry_file(g, geometry_file, plant)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     try:
-        r, p = run_scenario(sc, plant=plant, trctl=trctl_on, wheelie=wheelie, run=run_idx,
+        r, p = run_scenario(sc, geom=g, plant=cfg, trctl=trctl_on, wheelie=wheelie, run=run_idx,
                             length_scale=length_scale, **kw)  # fmt: skip
     except ValueError as e:  # a rover or terrain the physics testbed cannot build
         raise click.ClickException(str(e)) from None
     out = Path(out_path)
     summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "plan": plan_file,
+               "wheelie_suppression": wheelie, "plant": cfg.name, "rover": g.name, "run": run_idx,
+               "plan": plan_file,
                "steps": r.steps}  # fmt: skip
     if out.suffix.lower() == ".npz":
         np.savez_compressed(out, allow_pickle=False, **r.samples)

@@ -34,6 +34,7 @@ from .. import planar_rates
 from ..control.controller import Controller, ControllerOutput, ControllerSample, DriveStep
 from ..control.params import ControllerParams, Variant
 from ..control.sequence import Arc, TurnInPlace, Waypoint, waypoint_leg
+from ..core import frames
 from ..io import telemetry as tl
 from .faults import Fault, SensorFaults
 from .mujoco import RAW, Plant
@@ -126,7 +127,9 @@ class DriveResult:
 
     Samples (ground truth from the plant, trctl frames): ``t``, ``position`` (N, 3) world,
     ``roll``/``pitch``/``yaw``, ``omega`` (N, 3), ``beta``, ``rho`` (N, 2), ``rho_dot``, ``psi`` (N, 6),
-    ``wheel_rate``, ``torque``, ``current``, ``normal``, ``tangential``, ``resultant`` (N, 6),
+    ``wheel_rate``, ``torque``, ``current`` (signed like the torque), ``normal``, ``tangential``,
+    ``resultant`` (contact), ``hub`` (hub load cell), ``rim_speed``, ``ground_speed`` (m/s, slip truth,
+    NaN off the ground) (N, 6),
     ``velocity`` (N, 3) body, ``odometry`` (N,) path length of O (m), ``chassis_contact`` (N,); and,
     held from the last control cycle: ``rate_cmd`` (N, 6), ``step`` (N,) step index, ``driving`` (N,)
     True while a step is being driven (not steering/stopping), ``wheelie`` (N, 4) suppression flags
@@ -249,7 +252,10 @@ class _Loop:
 
     def pose(self) -> tuple[np.ndarray, float]:
         """True position (world, trctl axes) and yaw of the latest sample."""
-        return heading_from_qroot(self.last[RAW.qroot])
+        pos, yaw = heading_from_qroot(self.last[RAW.qroot])
+        if self.plant.geom.reversed:  # the internal model faces the user's rear (conventions §9)
+            yaw = _wrap(float(frames.attitude_out(self.plant.geom, 0.0, 0.0, yaw)[2]))
+        return pos, yaw
 
 
 def plant_torque_model(params: ControllerParams, plant: Plant) -> ControllerParams:
@@ -319,7 +325,7 @@ def run_drive(
         t_end = plant.time + 20.0
         while plant.time < t_end:
             L.cycle(None, pr.psi)
-            if np.max(np.abs(L.last[RAW.psi] - pr.psi)) < o.steer_tolerance:
+            if np.max(np.abs(frames.wheels_in(g, L.last[RAW.psi], odd=False) - pr.psi)) < o.steer_tolerance:
                 break
         # driving phase: the controller drives the step until it reports it done or timed out
         t0 = plant.time
@@ -460,7 +466,8 @@ def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
     """The controller's 8 Hz telemetry (paper Table 1 field names) with the plant's ground truth at
     each cycle appended as extra columns, for ``trctl.logs.write_table``: ``sim_time``, ``sim_x``,
     ``sim_y``, ``sim_z`` (world, m), ``driving``, and per wheel (Table 1 suffixes) ``load_*``
-    (resultant ground force, N), ``normal_*`` (N), ``drive_torque_*`` (N m), ``wheel_rate_*``
+    (resultant ground force, N), ``hub_*`` (hub load cell, N), ``normal_*`` (N), ``drive_torque_*`` (N m),
+    ``wheel_rate_*``
     (measured, rad/s). The ground truth is the last sample before the cycle's sensor read."""
     cols = dict(result.telemetry)
     s = result.samples
@@ -488,8 +495,8 @@ def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
         drv = np.zeros(n, dtype=bool)
         drv[cyc] = s["driving"]
         cols["driving"] = drv
-    for key, prefix in (("resultant", "load"), ("normal", "normal"), ("torque", "drive_torque"),
-                        ("wheel_rate", "wheel_rate")):  # fmt: skip
+    for key, prefix in (("resultant", "load"), ("hub", "hub"), ("normal", "normal"),
+                        ("torque", "drive_torque"), ("wheel_rate", "wheel_rate")):  # fmt: skip
         v = pick(s[key]) if cyc.size else np.full((n, 6), np.nan)
         cols.update(tl.split_wheels(prefix, v))
     return cols

@@ -20,18 +20,35 @@ __all__ = ["PlantConfig"]
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Physical parameters of the testbed rover (SI units).
+    """Physical parameters of the testbed rover (SI units), each with its source or stated assumption.
 
-    Masses: ``mass`` is the whole rover; wheels, steering housings, rockers and bogies take their
-    share and the chassis the rest. Drive actuators are velocity servos ``tau = kv (cmd - rate)``
-    clamped to ``drive_torque_limit`` (the real motor controllers track rate stiffly; ``kv`` is chosen
-    so that the limit torque costs ``drive_rate_error`` of the rate cap). The estimated drive current
-    is ``|tau| / (motor_kt * gear_ratio * gear_efficiency) + no_load_current`` (A).
+    Masses: ``mass`` is the whole rover (Scarecrow 318 kg, built to weigh on Earth what Curiosity weighs
+    on Mars, paper Sec. 3); wheels, steering housings, rockers and bogies take their share
+    (``wheel_mass`` 6, ``steer_mass`` 3, ``rocker_mass`` 10, ``bogie_mass`` 8 kg: assumptions, no
+    published breakdown) and the chassis the rest (234 kg, 74 %), a uniform box ``chassis_size`` whose
+    centre of mass sits ``chassis_com_x`` ahead of O (0: above the middle wheels — an assumption; the
+    middle-wheel load change of Fig. 12 moves with it, see docs/validation.md).
 
-    Contact: ``solref`` (time constant, damping ratio) and ``solimp`` of the rover-ground contacts;
-    friction per surface comes from the terrain (``SurfacePatch``), ``friction`` is the default.
-    Rolling resistance (module docstring): ``rolling_resistance`` and ``sand_rolling_resistance``
-    (dimensionless ``c_rr``), refreshed every ``resistance_period`` s.
+    Drive servo (inside MuJoCo, no Python in the physics step): a velocity servo with integral action,
+    ``tau = kv (cmd - rate) + ki * integral(cmd - rate)``, the sum clamped to ``drive_torque_limit``
+    (250 N m at the wheel, assumption). ``kv`` is chosen so that the limit torque costs
+    ``drive_rate_error`` of the rate cap (``drive_kv``); ``ki = kv / drive_integral_time`` (0.25 s:
+    the rate error of a steady load decays with that time constant; 0 gives the proportional-only
+    servo). The integral part is an integrator actuator (its activation is the integrated rate command,
+    a wheel-angle target), as motor controllers that track a position profile do.
+
+    Current (``current``): signed like the torque, ``|tau| / (motor_kt gear_ratio gear_efficiency) +
+    no_load_current`` in magnitude (0.025 N m/A, 1500:1, 0.5, 0.05 A: assumptions of a small brushless
+    motor through a high-ratio gearhead; with them a wheel rolling on flat ground draws ~0.4 A, the
+    flight mean being 0.35 A, paper Table 3, and a lifted wheel the no-load current).
+
+    Contact: ``friction``, ``solref`` (time constant, damping ratio) and ``solimp`` are the rover side of
+    every contact and the hard ground's softness; friction and soil softness per surface come from the
+    terrain (``ground.SurfacePatch``), and the ground's geoms have the higher MuJoCo ``priority``, so a
+    contact uses the ground's values (``ground.GROUND_PRIORITY``). ``grousers`` (default 0: smooth
+    cylinders) adds that many thin boxes across each tread.
+    Rolling resistance (``plant`` module docstring): ``rolling_resistance`` and ``sand_rolling_resistance``
+    (dimensionless ``c_rr``, on hard and soft ground), refreshed every ``resistance_period`` s.
     Noise: Gaussian white noise on the gyro (rad/s), on suspension/steering angles (rad), a constant
     gyro bias (rad/s, body axes); all seeded by ``Plant(seed=...)``.
     """
@@ -45,10 +62,12 @@ class PlantConfig:
     rocker_mass: float = 10.0
     bogie_mass: float = 8.0
     chassis_size: tuple[float, float, float] = (1.6, 1.0, 0.45)  # box, m (x, y, z)
+    chassis_com_x: float = 0.0  # m, body x of the chassis centre of mass (forward +), see docstring
     chassis_bottom: float = 0.55  # m above ground on flat terrain
     timestep: float = 1.0 / 256.0  # 3.9 ms: 32 steps per 8 Hz control cycle, 16 per 16 Hz sample
     drive_torque_limit: float = 250.0  # N m at the wheel
     drive_rate_error: float = 0.1  # rate error at the torque limit, fraction of theta_dot_max
+    drive_integral_time: float = 0.25  # s, the servo's integral time kv / ki; 0: proportional only
     wheel_armature: float = 40.0  # kg m^2, reflected motor inertia (see drive_kv)
     steer_kp: float = 20000.0  # N m / rad
     steer_torque_limit: float = 800.0
@@ -65,13 +84,18 @@ class PlantConfig:
     rolling_resistance: float = 0.05  # c_rr on hard ground (moment c_rr R_w N opposing the spin)
     sand_rolling_resistance: float = 0.15  # c_rr on soft (sand) patches
     resistance_period: float = 1.0 / 32.0  # s, the rolling-resistance moments are refreshed this often
+    grousers: int = 0  # per wheel, thin boxes across the tread; 0: smooth cylinders
+    grouser_height: float = 0.0075  # m
+    grouser_thickness: float = 0.005  # m
+    size_scale: float = 1.0  # lengths relative to Scarecrow's: scales the fixed link inertias (x^5)
     gyro_noise: float = 0.0
     gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     angle_noise: float = 0.0
 
     def validate(self) -> PlantConfig:
         positive = ("mass", "gravity", "wheel_mass", "wheel_width", "steer_mass", "rocker_mass",
-                    "bogie_mass", "timestep", "drive_torque_limit", "drive_rate_error", "steer_kp",
+                    "bogie_mass", "timestep", "drive_torque_limit", "size_scale", "drive_rate_error",
+                    "steer_kp",
                     "steer_torque_limit", "friction", "impratio", "motor_kt", "gear_ratio",
                     "gear_efficiency", "chassis_bottom")  # fmt: skip
         for n in positive:
@@ -79,10 +103,24 @@ class PlantConfig:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PlantConfig.{n}: must be a finite number > 0, got {v!r}")
         for n in ("wheel_armature", "suspension_damping", "suspension_frictionloss", "no_load_current",
-                  "gyro_noise", "angle_noise", "rolling_resistance", "sand_rolling_resistance"):  # fmt: skip
+                  "gyro_noise", "angle_noise", "rolling_resistance", "sand_rolling_resistance",
+                  "drive_integral_time"):  # fmt: skip
             v = getattr(self, n)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"PlantConfig.{n}: must be a finite number >= 0, got {v!r}")
+        if not (
+            isinstance(self.grousers, int)
+            and not isinstance(self.grousers, bool)
+            and 0 <= self.grousers <= 72
+        ):
+            raise ValueError(f"PlantConfig.grousers: an integer 0..72 per wheel, got {self.grousers!r}")
+        for n in ("grouser_height", "grouser_thickness"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 0.05):
+                raise ValueError(f"PlantConfig.{n}: must lie in (0, 0.05] m, got {v!r}")
+        v = self.chassis_com_x
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= 0.5 * self.chassis_size[0]):
+            raise ValueError(f"PlantConfig.chassis_com_x: must lie within the chassis box, got {v!r}")
         links = 6 * (self.wheel_mass + self.steer_mass * 4 / 6) + 2 * (self.rocker_mass + self.bogie_mass)
         if links >= 0.8 * self.mass:
             raise ValueError(f"PlantConfig.mass: {self.mass} kg leaves too little for the chassis")
@@ -161,6 +199,63 @@ class PlantConfig:
         except ValueError as e:
             raise ValueError(str(e).replace("PlantConfig.", "[plant].", 1)) from None
 
+    @classmethod
+    def for_geometry(
+        cls, geom: Any, base: PlantConfig | str = "scarecrow", table: Mapping[str, Any] | None = None
+    ) -> PlantConfig:
+        """The plant of rover ``geom``: ``base`` scaled to its size, then a ``[plant]`` ``table`` applied.
+
+        Parameters: ``geom`` — a ``RoverGeometry``; ``base`` — a config or preset name (Scarecrow,
+        sized for Curiosity's geometry, wheel radius 0.25 m); ``table`` — fields to set
+        (``from_dict``), e.g. the geometry file's ``[plant]`` table. Scaling (a stated default, not a
+        measurement): with ``s = R_w / 0.25 m``, lengths x s, masses x s^3, torques and suspension
+        losses x s^4 (weight x lever), the reflected motor inertia x s^5; a rover within 10 % of
+        Curiosity's size keeps ``base`` unscaled.
+        """
+        cfg = base if isinstance(base, PlantConfig) else cls.preset(base)
+        s = float(geom.R_w) / 0.25
+        if abs(s - 1.0) > 0.1:
+            cfg = replace(
+                cfg, name=f"{cfg.name}-scaled-{s:.2f}", size_scale=cfg.size_scale * s,
+                mass=cfg.mass * s**3, wheel_mass=cfg.wheel_mass * s**3, steer_mass=cfg.steer_mass * s**3,
+                rocker_mass=cfg.rocker_mass * s**3, bogie_mass=cfg.bogie_mass * s**3,
+                wheel_width=cfg.wheel_width * s, chassis_bottom=cfg.chassis_bottom * s,
+                chassis_size=tuple(v * s for v in cfg.chassis_size),  # type: ignore[arg-type]
+                chassis_com_x=cfg.chassis_com_x * s,
+                drive_torque_limit=cfg.drive_torque_limit * s**4, steer_kp=cfg.steer_kp * s**4,
+                steer_torque_limit=cfg.steer_torque_limit * s**4,
+                suspension_damping=cfg.suspension_damping * s**4,
+                suspension_frictionloss=cfg.suspension_frictionloss * s**4,
+                wheel_armature=cfg.wheel_armature * s**5, motor_kt=cfg.motor_kt * s**4,
+                grouser_height=cfg.grouser_height * s, grouser_thickness=cfg.grouser_thickness * s,
+            ).validate()  # fmt: skip
+        return cls.from_dict(table, base=cfg) if table else cfg
+
+    @classmethod
+    def for_geometry_file(
+        cls, geom: Any, path: str | None, base: PlantConfig | str = "scarecrow"
+    ) -> PlantConfig:
+        """``for_geometry`` with the ``[plant]`` table of geometry file ``path``, if it has one.
+
+        Parameters: ``geom`` — the rover loaded from ``path`` (or a preset when ``path`` is None);
+        ``path`` — the geometry TOML file or None; ``base`` — config or preset name to scale.
+        Errors name the file and the field.
+        """
+        table = None
+        if path:
+            import tomllib
+            from pathlib import Path
+
+            try:
+                data = tomllib.loads(Path(path).read_text())
+            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+                raise ValueError(f"{path}: cannot read its [plant] table ({e})") from None
+            table = data.get("plant")
+        try:
+            return cls.for_geometry(geom, base, table)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}" if path else str(e)) from None
+
     def drive_kv(self, theta_dot_max: float) -> float:
         """Velocity-servo gain, N m s / rad: the torque limit costs ``drive_rate_error`` of the cap.
 
@@ -172,8 +267,22 @@ class PlantConfig:
         model), satisfies it at the 3.9 ms step with Curiosity's 0.16 rad/s cap."""
         return self.drive_torque_limit / (self.drive_rate_error * theta_dot_max)
 
+    def drive_ki(self, theta_dot_max: float) -> float:
+        """Integral gain of the drive servo, N m / rad: ``kv / drive_integral_time`` (0 when the time is 0).
+
+        Parameters: ``theta_dot_max`` — the rover's wheel-rate cap (rad/s), which sets ``kv``.
+        """
+        if self.drive_integral_time <= 0:
+            return 0.0
+        return self.drive_kv(theta_dot_max) / self.drive_integral_time
+
     def current(self, torque: np.ndarray) -> np.ndarray:
-        """Estimated drive-motor current (A) from the wheel torque (N m): documented motor model."""
-        return (
-            np.abs(torque) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
+        """Estimated drive-motor current (A), signed like the wheel torque (N m), as motor controllers
+        report it: ``sign(tau) (|tau| / (motor_kt gear_ratio gear_efficiency) + no_load_current)``.
+
+        Parameters: ``torque`` — wheel torques, N m (any shape); a zero torque draws no current.
+        """
+        t = np.asarray(torque, dtype=float)
+        return np.sign(t) * (
+            np.abs(t) / (self.motor_kt * self.gear_ratio * self.gear_efficiency) + self.no_load_current
         )

@@ -16,7 +16,7 @@ from ...core.rotations import euler_zyx
 from .config import PlantConfig
 from .frames import from_mujoco, pose_from_qroot
 
-__all__ = ["RawLayout", "RAW", "RAW_WIDTH", "Sensors", "decode_raw"]
+__all__ = ["RawLayout", "RAW", "RAW_WIDTH", "Sensors", "decode_raw", "to_user_frame"]
 
 
 class RawLayout(NamedTuple):
@@ -27,7 +27,10 @@ class RawLayout(NamedTuple):
     joint linear velocity (world) and angular velocity (body); ``beta``, ``rocker_right``, ``beta_dot``
     the rockers; ``rho``, ``rho_dot`` the bogies (2); ``psi`` steering angles (0 on fixed wheels);
     ``wheel_angle``, ``wheel_rate``, ``torque`` the drives; ``normal``, ``tangential``, ``resultant``
-    the per-wheel ground contact forces (``Sensors``); ``chassis`` 1 while the chassis touches ground.
+    the per-wheel ground contact forces (``Sensors``); ``hub`` the hub load cells' force magnitudes;
+    ``rim_speed`` the wheel's spin about its axle times ``R_w`` and ``ground_speed`` the wheel centre's
+    speed along the contact tangent (NaN off the ground), m/s; ``chassis`` 1 while the chassis touches
+    ground.
     One-column fields are column indices (int), the others column slices.
     """
 
@@ -46,8 +49,11 @@ class RawLayout(NamedTuple):
     normal: slice = slice(45, 51)
     tangential: slice = slice(51, 57)
     resultant: slice = slice(57, 63)
-    chassis: int = 63
-    width: int = 64
+    hub: slice = slice(63, 69)
+    rim_speed: slice = slice(69, 75)
+    ground_speed: slice = slice(75, 81)
+    chassis: int = 81
+    width: int = 82
 
     def check(self) -> RawLayout:
         """The layout itself, once its fields are known to tile ``0 .. width`` in order."""
@@ -86,7 +92,9 @@ class Sensors:
     - ``drive_torque`` (N m) and ``drive_current`` (A, estimated, ``PlantConfig.current``).
     - ``normal_force``, ``tangential_force``, ``resultant_force``: ground contact on each wheel, N:
       the sum of the wheel's contact normal forces, the magnitude of the summed tangential force, and
-      the magnitude of the summed force vector (what a hub load cell reads).
+      the magnitude of the summed force vector (the contact resultant).
+    - ``hub_force``: the magnitude of the force each wheel's hub transmits to its link (what a hub load
+      cell reads: the contact force less the wheel's weight and inertia), N.
     - ``position``, ``velocity``: O in world axes (m) and its velocity in body axes (m/s): ground
       truth for slip and heading metrics.
     """
@@ -112,14 +120,45 @@ class Sensors:
     position: np.ndarray
     velocity: np.ndarray
     chassis_contact: bool = False
+    hub_force: np.ndarray = field(default_factory=lambda: np.zeros(6))
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
+#: Per-wheel sample keys whose sign follows the wheel's spin sense (odd under a rover's reversal, §9).
+_ODD_WHEELS = ("wheel_angle", "wheel_rate", "torque", "current", "rim_speed", "ground_speed")
+_EVEN_WHEELS = ("psi", "normal", "tangential", "resultant", "hub")
+
+
+def to_user_frame(d: dict[str, np.ndarray], geom: Any) -> dict[str, np.ndarray]:
+    """Decoded samples of a reversed rover's internal (paper-frame) model in the user's frame (§9),
+    through ``trctl.core.frames``; other rovers' samples are returned unchanged.
+
+    Parameters: ``d`` — ``decode_raw`` output (modified in place); ``geom`` — the rover.
+    """
+    if not getattr(geom, "reversed", False):
+        return d
+    from ...core import frames
+
+    for k in _ODD_WHEELS:
+        d[k] = frames.wheels_axis1(geom, d[k], odd=True)
+    for k in _EVEN_WHEELS:
+        d[k] = frames.wheels_axis1(geom, d[k])
+    d["omega"] = frames.vector_out(geom, d["omega"])
+    d["velocity"] = frames.vector_out(geom, d["velocity"])
+    _, _, _, d["rho"], d["rho_dot"], _ = frames.arrays_in(
+        geom, d["omega"], d["beta"], d["beta_dot"], d["rho"], d["rho_dot"], d["psi"]
+    )
+    d["roll"], d["pitch"], yaw = frames.attitude_out(geom, d["roll"], d["pitch"], d["yaw"])
+    d["yaw"] = (yaw + np.pi) % (2 * np.pi) - np.pi
+    return d
+
+
+def decode_raw(raw: np.ndarray, cfg: PlantConfig, geom: Any = None) -> dict[str, np.ndarray]:
     """Raw samples (N, ``RAW.width``) to trctl frames (conventions §2, §4, §8, §10), vectorised over N.
 
-    Parameters: ``raw`` — stacked rows of ``Plant.read``; ``cfg`` — the plant (its current model).
-    Keys as ``Sensors`` (``omega`` without noise or bias, ``current`` from ``PlantConfig.current``).
+    Parameters: ``raw`` — stacked rows of ``Plant.read``; ``cfg`` — the plant (its current model);
+    ``geom`` — the rover, for a reversed one's user frame (``to_user_frame``). Keys as ``Sensors``
+    (``omega`` without noise or bias, ``current`` from ``PlantConfig.current``).
     """
     L = RAW
     raw = np.asarray(raw, dtype=float).reshape(-1, L.width)
@@ -132,7 +171,7 @@ def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
     def one(c: int) -> np.ndarray:
         return raw[:, c].copy()
 
-    return {
+    out = {
         "t": one(L.t),
         "position": pos,
         "velocity": np.einsum("nji,nj->ni", R, v_world),  # R^T v
@@ -144,5 +183,8 @@ def decode_raw(raw: np.ndarray, cfg: PlantConfig) -> dict[str, np.ndarray]:
         "wheel_angle": raw[:, L.wheel_angle].copy(), "wheel_rate": raw[:, L.wheel_rate].copy(),
         "torque": torque.copy(), "current": cfg.current(torque),
         "normal": raw[:, L.normal].copy(), "tangential": raw[:, L.tangential].copy(),
-        "resultant": raw[:, L.resultant].copy(), "chassis_contact": raw[:, L.chassis] > 0.5,
+        "resultant": raw[:, L.resultant].copy(), "hub": raw[:, L.hub].copy(),
+        "rim_speed": raw[:, L.rim_speed].copy(), "ground_speed": raw[:, L.ground_speed].copy(),
+        "chassis_contact": raw[:, L.chassis] > 0.5,
     }  # fmt: skip
+    return to_user_frame(out, geom)
