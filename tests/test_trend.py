@@ -20,7 +20,6 @@ from trctl.analysis.trend import (
     expand_inputs,
     load_drive,
     step_values,
-    strict_json,
     trend,
 )
 from trctl.cli import main
@@ -208,14 +207,6 @@ def test_missing_columns_and_broken_file_are_reported_rest_analysed(tmp_path: Pa
     json.dumps(res, allow_nan=False)
 
 
-def test_strict_json_replaces_nonfinite() -> None:
-    x = strict_json(
-        {"a": math.nan, "b": [np.inf, np.float64(1.5), np.int64(2)], "c": np.array([np.nan, 1.0])}
-    )
-    assert x == {"a": None, "b": [None, 1.5, 2], "c": [None, 1.0]}
-    json.dumps(x, allow_nan=False)
-
-
 def test_empty_periods_give_nulls_not_nan(tmp_path: Path) -> None:
     rng = np.random.default_rng(1)
     c = make_drive(rng, [(2, "fwd", False)], 0.3)  # one step: no SD test possible
@@ -298,3 +289,25 @@ def test_info_agrees_with_trend_for_one_file(tmp_path: Path) -> None:
     assert info["speed_ratio"]["deciles"][5] == pytest.approx(statistics.median(ref), abs=1e-12)
     r = CliRunner().invoke(main, ["info", str(f)])
     assert "deciles" in r.output and "step currents" in r.output
+
+
+def test_sensor_logs_are_not_drives_but_lend_their_step_geometry(tmp_path: Path) -> None:
+    rng = np.random.default_rng(4)
+    c = make_drive(rng, [(20, "arc", True), (20, "arc", True), (20, "fwd", True)], 0.3)
+    # the rover turns by yaw = 3.5 deg over the first arc and 5 deg over the second, commanded 3.5 and 3.9
+    sid = c["step_id"]
+    for k, turn in ((0, 3.5), (1, 5.0)):
+        rows = np.flatnonzero(sid == k)
+        c["yaw"][rows] = np.radians(np.linspace(0.0, turn, rows.size))
+    write_table(tmp_path / "d.parquet", c)
+    sens = {"time": c["time"], "step_id": sid, "step_length": np.where(sid >= 0, 0.2, 0.0),
+            "step_delta_heading": np.radians(np.select([sid == 0, sid == 1], [3.5, 3.9], 0.0))}  # fmt: skip
+    write_table(tmp_path / "d.sensors.parquet", sens, topic="sensors")
+    write_table(tmp_path / "other.parquet", sens, topic="sensors")
+    res = trend([str(tmp_path)], [str(tmp_path)]).json
+    p = res["periods"]["before"]
+    assert p["drives"] == 1 and p["sensor_logs_ignored"] == 2 and p["step_geometry_from_sensor_logs"] == 1
+    t2 = res["table2"]
+    assert t2["arcs_399_n"]["before"] == 2
+    # |yaw change - delta heading|: 0 and 1.1 deg
+    assert t2["heading_error_399_arcs_deg"]["before"] == pytest.approx(0.55, abs=1e-9)

@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.strict_json import jsonable
 from ..io.telemetry import SUFFIXES
 
 __all__ = [
@@ -73,11 +74,13 @@ __all__ = [
     "TABLE3_WHEELS",
     "TEST_NOTE",
     "DriveData",
+    "NotADrive",
     "Period",
     "TrendResult",
     "TABLE2_ROWS",
     "expand_inputs",
     "format_trend",
+    "is_sensor_log",
     "period_ratio",
     "period_summary",
     "split_by_trctl",
@@ -87,7 +90,6 @@ __all__ = [
     "load_period",
     "nonstraight_heading_error",
     "step_values",
-    "strict_json",
     "trend",
     "welch",
 ]
@@ -139,24 +141,6 @@ PAPER_TABLE2: dict[str, tuple[float | None, float | None]] = {
     "wheelie_mean_duration_s": (None, 2.7),
     "wheelie_mean_distance_m": (None, 4.6),
 }
-
-
-def strict_json(x: Any) -> Any:
-    """``x`` with every non-finite float replaced by ``None`` and numpy scalars and arrays made plain,
-    so ``json.dumps(..., allow_nan=False)`` accepts it (strict JSON has no NaN or Infinity)."""
-    if isinstance(x, Mapping):
-        return {str(k): strict_json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [strict_json(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return [strict_json(v) for v in x.tolist()]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 # ------------------------------------------------------------------------------------------ inputs
@@ -245,6 +229,7 @@ class DriveData:
     ratio_step: np.ndarray
     s_step: np.ndarray
     s_series: dict[str, np.ndarray]  # roll, pitch, bogie_l, bogie_r, differential (deg); x, y, elev (m)
+    note: str = ""
 
     @property
     def steps(self) -> int:
@@ -338,16 +323,69 @@ def _period_of(t: np.ndarray | None) -> float:
     return float(np.median(d)) if d.size else _NOMINAL_DT
 
 
+class NotADrive(ValueError):
+    """A log that is not a drive's telemetry (``trctl simulate``'s sensor log): ignored, counted."""
+
+
+def is_sensor_log(path: Path) -> bool:
+    """``trctl simulate`` names its sensor log ``<drive>.sensors.<ext>`` beside the telemetry."""
+    return path.stem.endswith(".sensors")
+
+
+def _sensor_log_of(path: Path) -> Path | None:
+    q = path.with_name(f"{path.stem}.sensors{path.suffix}")
+    return q if q.is_file() else None
+
+
+def _steps_from_sensor_log(c: dict[str, np.ndarray], path: Path) -> str:
+    """Fill ``step_length`` / ``step_delta_heading`` of a telemetry table that lacks them from the
+    drive's sensor log (same ``step_id``), when ``trctl simulate`` wrote one beside it; returns a note."""
+    from ..io.logs import LogError, read_table
+
+    q = _sensor_log_of(path)
+    if q is None or "step_id" not in c:
+        return ""
+    try:
+        s = read_table(q).columns
+    except LogError:
+        return ""
+    if not all(k in s for k in ("step_id", "step_length", "step_delta_heading")):
+        return ""
+    sid = np.asarray(s["step_id"]).astype(np.int64)
+    ok = sid >= 0
+    ids, first = np.unique(sid[ok], return_index=True)
+    rows = np.flatnonzero(ok)[first]
+    tel = np.asarray(c["step_id"]).astype(np.int64)
+    pos = np.clip(np.searchsorted(ids, tel), 0, max(ids.size - 1, 0))
+    hit = (tel >= 0) & (ids.size > 0) & (ids[pos] == tel) if ids.size else np.zeros(tel.size, bool)
+    for k in ("step_length", "step_delta_heading"):
+        if k not in c:
+            v = np.asarray(s[k], dtype=np.float64)[rows] if ids.size else np.zeros(0)
+            c[k] = np.where(hit, v[pos] if ids.size else np.nan, np.nan)
+    return f"step_length and step_delta_heading from {q.name}"
+
+
 def load_drive(path: str | os.PathLike[str], *, table: Mapping[str, np.ndarray] | None = None) -> DriveData:
     """Read one drive file (``trctl.io.logs.read_table``) and reduce it to its steps; ``table`` gives
-    the columns directly (``path`` then only names it). Raises ``LogError`` for an unreadable file
-    and ``ValueError`` for a table without a ``step_id`` column or with columns of unequal length."""
+    the columns directly (``path`` then only names it). A telemetry file without ``step_length`` /
+    ``step_delta_heading`` takes them from its ``trctl simulate`` sensor log when one lies beside it.
+    Raises ``LogError`` for an unreadable file, ``NotADrive`` for a sensor log and ``ValueError`` for
+    a table without a ``step_id`` column or with columns of unequal length."""
     from ..io.logs import read_table
 
     p = Path(path)
-    c = dict(table) if table is not None else read_table(p).columns
+    if table is None:
+        t = read_table(p)
+        if t.topic == "sensors" or is_sensor_log(p):
+            raise NotADrive(f"{p}: a sensor log (topic {t.topic!r}), not a drive's telemetry")
+        c = dict(t.columns)
+        note = _steps_from_sensor_log(c, p) if "step_delta_heading" not in c else ""
+    else:
+        c, note = dict(table), ""
     size = p.stat().st_size if table is None else 0
-    return step_values(c, path=str(p), file_bytes=size)
+    d = step_values(c, path=str(p), file_bytes=size)
+    d.note = note
+    return d
 
 
 def step_values(c: Mapping[str, np.ndarray], *, path: str = "", file_bytes: int = 0) -> DriveData:
@@ -558,6 +596,7 @@ class Period:
     files: int = 0
     ignored_files: int = 0
     drives_without_steps: int = 0
+    sensor_logs: int = 0
 
     def cat(self, name: str) -> np.ndarray:
         """Per-step attribute ``name`` of every selected step, concatenated over drives."""
@@ -581,8 +620,16 @@ def load_period(
     files, errors, ignored = expand_inputs(args)
     per = Period(label=label, errors=list(errors), files=len(files), ignored_files=ignored)
     for i, f in enumerate(files):
+        if is_sensor_log(f):
+            per.ignored_files += 1
+            per.sensor_logs += 1
+            continue
         try:
             d = load_drive(f)
+        except NotADrive:
+            per.ignored_files += 1
+            per.sensor_logs += 1
+            continue
         except (LogError, ValueError, OSError) as e:
             msg = " ".join(str(e).split())
             per.errors.append({"file": str(f), "error": msg})
@@ -600,7 +647,7 @@ def split_by_trctl(per: Period, labels: tuple[str, str]) -> tuple[Period, Period
     """Two periods from one: the steps without TRCTL active (first) and with it (second); the steps of
     drives without ``f_trctl_active`` go to neither and are counted in ``skipped``."""
     a = Period(label=labels[0], errors=per.errors, files=per.files, ignored_files=per.ignored_files,
-               drives_without_steps=per.drives_without_steps)  # fmt: skip
+               drives_without_steps=per.drives_without_steps, sensor_logs=per.sensor_logs)  # fmt: skip
     b = Period(label=labels[1], files=per.files)
     for d in per.drives:
         a.drives.append(d)
@@ -826,6 +873,8 @@ def trend(
         out["periods"][per.label] = {
             "files": per.files,
             "ignored_files": per.ignored_files,
+            "sensor_logs_ignored": per.sensor_logs,
+            "step_geometry_from_sensor_logs": sum(1 for d in per.drives if d.note),
             "unreadable_files": len(per.errors),
             "drives": len(per.drives),
             "drives_used": int(sum(1 for m in per.masks if m.any())),
@@ -895,7 +944,7 @@ def trend(
         "telemetry_mbit_per_m": "file size on disk over odometry",
         "table3": TEST_NOTE,
     }
-    return TrendResult(json=strict_json(out), periods=periods)
+    return TrendResult(json=jsonable(out), periods=periods)
 
 
 #: Table 2 rows in print order: (key, text, format).
@@ -1022,4 +1071,4 @@ def period_summary(per: Period) -> dict[str, Any]:
             },  # fmt: skip
         },
     }
-    return strict_json(out)
+    return jsonable(out)

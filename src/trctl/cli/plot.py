@@ -36,8 +36,8 @@ def plot(log: str, out_path: str | None, x_axis: str, pinned: bool, terrain: str
     where it is known (flat: small, zero-mean; dome: a signature on one wheel), torque beside contact."""
     from ..analysis.drive_checks import contact_check, terrain_of, torque_check
     from ..analysis.drive_plot import plot_drive
-    from ..analysis.trend import strict_json
     from ..io.logs import LogError, read_table
+    from ..io.strict_json import jsonable
 
     try:
         table = read_table(log, topic=topic)
@@ -79,6 +79,6 @@ def plot(log: str, out_path: str | None, x_axis: str, pinned: bool, terrain: str
     click.echo(f"contact-angle check: {verdict}: {cc['reason']}")
     if json_path:
         Path(json_path).write_text(
-            json.dumps(strict_json({"contact": cc, "torque": tc}), indent=1, allow_nan=False)
+            json.dumps(jsonable({"contact": cc, "torque": tc}), indent=1, allow_nan=False)
         )
         click.echo(f"wrote {json_path}")
