@@ -311,3 +311,14 @@ def test_sensor_logs_are_not_drives_but_lend_their_step_geometry(tmp_path: Path)
     assert t2["arcs_399_n"]["before"] == 2
     # |yaw change - delta heading|: 0 and 1.1 deg
     assert t2["heading_error_399_arcs_deg"]["before"] == pytest.approx(0.55, abs=1e-9)
+
+
+@pytest.mark.parametrize("ext", [".parquet", ".csv", ".mcap"])
+def test_read_table_columns_subset(tmp_path: Path, ext: str) -> None:
+    from trctl.io.logs import read_table
+
+    c = make_drive(np.random.default_rng(0), [(5, "fwd", True)], 0.3)
+    write_table(tmp_path / f"a{ext}", c)
+    t = read_table(tmp_path / f"a{ext}", columns=("current_lf", "time", "not_there"))
+    assert list(t.columns) == ["time", "current_lf"]
+    np.testing.assert_array_equal(t.columns["current_lf"], c["current_lf"])

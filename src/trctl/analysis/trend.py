@@ -73,6 +73,7 @@ __all__ = [
     "SLIP_MIN_LENGTH_M",
     "TABLE3_WHEELS",
     "TEST_NOTE",
+    "TREND_COLUMNS",
     "DriveData",
     "NotADrive",
     "Period",
@@ -107,6 +108,15 @@ TEST_NOTE = (
     "significant at alpha = 0.05; the paper does not name its test"
 )
 _NOMINAL_DT = 1.0 / 8.0
+
+#: Every column ``trend`` reads (a file's other columns are not read).
+TREND_COLUMNS: tuple[str, ...] = (
+    "time", "step_id", "cmd_radius", "cmd_direction", "odometry", "f_trctl_active", "f_trctl_speed_ratio",
+    "roll", "pitch", "yaw", "bogie_l", "bogie_r", "differential", "step_length", "step_delta_heading",
+    "f_theta_dot_cmd_lf", "f_theta_dot_cmd_rf", *(n for p in POSITION_COLUMNS for n in p),
+    *(f"{p}_{s}" for p in ("current", "slip", "f_wheel_rate_cmd", "f_wheel_rate_ack") for s in SUFFIXES),
+    *(f"f_wheelie_{w}" for w in ("lm", "lr", "rm", "rr")),
+)  # fmt: skip
 _PER_STEP_ROWS = 200_000  # figure samples kept per period (decimated beyond)
 
 #: The paper's Table 3 (3.6 km before/after, A; reduction %): wheel -> (mean before, after, %, SD before,
@@ -346,7 +356,7 @@ def _steps_from_sensor_log(c: dict[str, np.ndarray], path: Path) -> str:
     if q is None or "step_id" not in c:
         return ""
     try:
-        s = read_table(q).columns
+        s = read_table(q, columns=("step_id", "step_length", "step_delta_heading")).columns
     except LogError:
         return ""
     if not all(k in s for k in ("step_id", "step_length", "step_delta_heading")):
@@ -375,7 +385,7 @@ def load_drive(path: str | os.PathLike[str], *, table: Mapping[str, np.ndarray] 
 
     p = Path(path)
     if table is None:
-        t = read_table(p)
+        t = read_table(p, columns=TREND_COLUMNS)
         if t.topic == "sensors" or is_sensor_log(p):
             raise NotADrive(f"{p}: a sensor log (topic {t.topic!r}), not a drive's telemetry")
         c = dict(t.columns)

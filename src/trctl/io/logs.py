@@ -48,7 +48,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -146,12 +146,17 @@ def _write_parquet(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str
     _parquet_bytes(cols, metadata, topic, f)
 
 
-def _read_parquet(path: Path) -> Table:
+def _read_parquet(path: Path, columns: Collection[str] | None = None) -> Table:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
-        t = pq.read_table(path)
+        if columns is None:
+            t = pq.read_table(path)
+        else:
+            want = set(columns)
+            names = [n for n in pq.read_schema(path).names if n in want]
+            t = pq.read_table(path, columns=names)
     except (pa.ArrowException, OSError) as e:
         raise LogError(f"{path}: not a readable Parquet file ({_one_line(e)})") from None
     md_raw = t.schema.metadata or {}
@@ -519,20 +524,28 @@ def write_table(
     return p
 
 
-def read_table(path: str | os.PathLike[str], *, topic: str | None = None) -> Table:
+def read_table(
+    path: str | os.PathLike[str], *, topic: str | None = None, columns: Collection[str] | None = None
+) -> Table:
     """Read a table written by ``write_table`` (format by extension). ``topic`` selects the MCAP channel
     (default: the only one, else "telemetry"); for Parquet and CSV it must match the stored topic if
-    given. Raises ``LogError`` for a missing, truncated or malformed file or an unknown extension."""
+    given. ``columns``: return only those of these names the file holds, in file order (Parquet then
+    reads no other column, which is much faster for a wide table). Raises ``LogError`` for a missing,
+    truncated or malformed file or an unknown extension."""
     p = Path(path)
     ext = _format_of(p)
     if not p.is_file():
         raise LogError(f"{p}: no such file")
     try:
         if ext == ".mcap":
-            return _read_mcap(p, topic)
-        t = _read_parquet(p) if ext == ".parquet" else _read_csv(p)
+            t = _read_mcap(p, topic)
+        else:
+            t = _read_parquet(p, columns) if ext == ".parquet" else _read_csv(p)
     except OSError as e:
         raise LogError(f"{p}: cannot read ({_one_line(e)})") from None
     if topic is not None and topic != t.topic:
         raise LogError(f"{p}: holds topic {t.topic!r}, not {topic!r}")
+    if columns is not None and ext != ".parquet":
+        want = set(columns)
+        t = Table({k: v for k, v in t.columns.items() if k in want}, t.metadata, t.topic)
     return t
