@@ -2,8 +2,10 @@
 
 Run on demand: ``python benchmarks/bench_trend.py [--files 1000] [--rows 1000] [--keep DIR]``. Writes
 the drives as zstd Parquet (500 before, 500 after; 10 steps of 90 rows per drive), then in a fresh
-process pinned to one core times (a) the baseline: ``read_table`` of every file and nothing else, and
-(b) ``trend`` (tables and JSON), printing seconds, rows/s, peak RSS and the ratio to the baseline.
+process pinned to one core times (a) the baseline: ``read_table`` of every file (the columns trend
+reads) and nothing else, and
+(b) ``trend`` (tables and JSON), printing wall and CPU seconds (CPU time is the fair figure on a
+loaded shared machine), rows/s, peak RSS and the ratios to the baseline.
 Targets: tables + JSON <= 30 s on one core, <= 2 GB. Figures and the HTML report are timed separately
 afterwards in the same process.
 """
@@ -73,19 +75,19 @@ def _child(b: str, a: str, out: str) -> None:
 
     pa.set_cpu_count(1)
     pa.set_io_thread_count(1)
-    from trctl.analysis.trend import expand_inputs, trend
+    from trctl.analysis.trend import TREND_COLUMNS, expand_inputs, trend
     from trctl.io.logs import read_table
 
     files = expand_inputs([b, a])[0]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rows = 0
-    for f in files:
-        rows += len(read_table(f).columns["time"])
-    t_read = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    for f in files:  # the I/O floor: the columns trend reads, nothing computed
+        rows += len(read_table(f, columns=TREND_COLUMNS).columns["time"])
+    t_read, c_read = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
     res = trend([b], [a])
     text = json.dumps(res.json, allow_nan=False)
-    t_trend = time.perf_counter() - t0
+    t_trend, c_trend = time.perf_counter() - t0, time.process_time() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     from trctl.analysis.report import trend_report
     from trctl.analysis.trend_figures import write_figures
@@ -97,6 +99,7 @@ def _child(b: str, a: str, out: str) -> None:
     page = trend_report(res, figs)
     t_rep = time.perf_counter() - t0
     Path(out).write_text(json.dumps({"files": len(files), "rows": rows, "read_s": t_read, "trend_s": t_trend,
+                                     "read_cpu_s": c_read, "trend_cpu_s": c_trend, "load": os.getloadavg()[0],
                                      "peak_rss_mb": rss, "json_bytes": len(text), "figures_s": t_fig,
                                      "report_s": t_rep, "report_bytes": len(page)}))  # fmt: skip
 
@@ -122,13 +125,19 @@ def main() -> None:
         subprocess.run([sys.executable, __file__, "--child", str(b), str(af), str(out)], check=True)
         r = json.loads(out.read_text())
     rate = r["rows"] / r["trend_s"]
-    print(f"baseline read_table of every file: {r['read_s']:.2f} s ({r['rows'] / r['read_s']:,.0f} rows/s)")
+    base = f"{r['read_s']:.2f} s ({r['rows'] / r['read_s']:,.0f} rows/s)"
+    print(f"baseline read_table of every file (trend's columns): {base}")
     ratio = r["trend_s"] / r["read_s"]
     print(f"trend tables + JSON: {r['trend_s']:.2f} s ({rate:,.0f} rows/s), {ratio:.2f}x the baseline;"
           f" peak RSS {r['peak_rss_mb']:.0f} MB; JSON {r['json_bytes']:,} B")  # fmt: skip
+    cpu_ratio = r["trend_cpu_s"] / r["read_cpu_s"]
+    print(f"CPU time (one core): baseline {r['read_cpu_s']:.2f} s, trend {r['trend_cpu_s']:.2f} s "
+          f"({cpu_ratio:.2f}x); load average {r['load']:.1f} during the run")  # fmt: skip
     ok_t, ok_m = r["trend_s"] <= TARGET_S, r["peak_rss_mb"] <= TARGET_MB
     verdict = {True: "met", False: "MISSED"}
-    print(f"target <= {TARGET_S:.0f} s: {verdict[ok_t]}; <= {TARGET_MB:.0f} MB: {verdict[ok_m]}")
+    ok_c = r["trend_cpu_s"] <= TARGET_S
+    mem = f"<= {TARGET_MB:.0f} MB: {verdict[ok_m]}"
+    print(f"target <= {TARGET_S:.0f} s: wall {verdict[ok_t]}, CPU {verdict[ok_c]}; {mem}")
     rep = f"{r['report_s']:.2f} s, {r['report_bytes']:,} B"
     print(f"figures (9 PNG): {r['figures_s']:.2f} s; HTML report: {rep}")
 

@@ -9,7 +9,9 @@ Run once from the repository root (about 5 min on one core)::
 Each scenario below is driven ``--runs`` times per period (seeded start perturbation and sensor noise,
 ``trctl simulate --run K``) at ``--length-scale`` (0.3: short drives), written as Parquet under
 ``OUT/before`` and ``OUT/after``; existing files are kept (delete OUT to redo). Then the trend JSON, the
-HTML report and its PNG figures go to ``OUT`` and, with ``--docs``, the PNGs and JSON to docs/trend-demo.
+HTML report and its PNG figures go to ``OUT``, then ``trctl plot`` and its Sec. 5 checks of the flat and
+dome drives; with ``--docs`` the PNGs (trend figures, the dome-straight drives) and JSON go to
+docs/trend-demo.
 """
 
 from __future__ import annotations
@@ -84,11 +86,25 @@ def main() -> None:
     print(f"trend: {time.perf_counter() - t0:.1f} s, exit {r.returncode}")
     if r.returncode:
         sys.exit(r.returncode)
+    # Sec. 5 checks of single drives: contact angles vs the known terrain, modelled torque beside them
+    checks = {}
+    for period in ("before", "after"):
+        for name in ("flat-straight", "flat-medium-arc", "dome-straight", "dome-shallow-arc"):
+            log = a.out / period / f"{name}-run0.parquet"
+            png, js = a.out / "figures" / f"drive_{period}_{name}.png", a.out / f"check_{period}_{name}.json"
+            r = subprocess.run(TRCTL + ["plot", str(log), "--out", str(png), "--pinned", "--json", str(js)],
+                               capture_output=True, text=True)  # fmt: skip
+            print(f"{period} {name}: {r.stdout.strip().splitlines()[-2] if r.returncode == 0 else r.stderr}")
+            if r.returncode == 0:
+                checks[f"{period}/{name}"] = json.loads(js.read_text())
+    (a.out / "sec5_checks.json").write_text(json.dumps(checks, indent=1) + "\n")
     if a.docs:
         dst = Path("docs/trend-demo")
         dst.mkdir(parents=True, exist_ok=True)
         for p in sorted((a.out / "figures").glob("*.png")):
-            shutil.copy(p, dst / p.name)
+            if not p.name.startswith("drive_") or "dome-straight" in p.name:
+                shutil.copy(p, dst / p.name)
+        shutil.copy(a.out / "sec5_checks.json", dst / "sec5_checks.json")
         res = json.loads((a.out / "trend.json").read_text())
         (dst / "trend.json").write_text(json.dumps(res, indent=1) + "\n")
         print(f"copied figures and trend.json to {dst}")

@@ -155,8 +155,8 @@ def _read_parquet(path: Path, columns: Collection[str] | None = None) -> Table:
             t = pq.read_table(path)
         else:
             want = set(columns)
-            names = [n for n in pq.read_schema(path).names if n in want]
-            t = pq.read_table(path, columns=names)
+            with pq.ParquetFile(path) as pf:
+                t = pf.read(columns=[n for n in pf.schema_arrow.names if n in want])
     except (pa.ArrowException, OSError) as e:
         raise LogError(f"{path}: not a readable Parquet file ({_one_line(e)})") from None
     md_raw = t.schema.metadata or {}
