@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from _drive_logs import WHEELS, make_drive
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trctl.analysis.trend import (
     RESERVED_KEYS,
@@ -322,3 +324,29 @@ def test_read_table_columns_subset(tmp_path: Path, ext: str) -> None:
     t = read_table(tmp_path / f"a{ext}", columns=("current_lf", "time", "not_there"))
     assert list(t.columns) == ["time", "current_lf"]
     np.testing.assert_array_equal(t.columns["current_lf"], c["current_lf"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    ids=st.lists(st.integers(-1, 4), min_size=1, max_size=60),
+    vals=st.lists(st.floats(-5, 5) | st.just(math.nan), min_size=60, max_size=60),
+)
+def test_step_reductions_match_groupby(ids: list[int], vals: list[float]) -> None:
+    """Per-step mean, SD (ddof 1), max and count against itertools.groupby over the rows."""
+    n = len(ids)
+    c = {"step_id": np.asarray(ids, dtype=np.int64), "current_lf": np.asarray(vals[:n])}
+    d = step_values(c)
+    groups = [(k, [vals[i] for i in rows]) for k, rows in itertools.groupby(range(n), key=lambda i: ids[i])]
+    groups = [(k, [x for x in v if math.isfinite(x)]) for k, v in groups if k >= 0]
+    assert d.steps == len(groups) and list(d.step_id) == [k for k, _ in groups]
+    for j, (_, v) in enumerate(groups):
+        assert d.cur_n[j, 0] == len(v)
+        if v:
+            assert d.cur_mean[j, 0] == pytest.approx(statistics.fmean(v), abs=1e-9)
+            assert d.cur_max[j, 0] == max(v)
+        else:
+            assert math.isnan(d.cur_mean[j, 0]) and math.isnan(d.cur_max[j, 0])
+        if len(v) > 1:
+            assert d.cur_sd[j, 0] == pytest.approx(statistics.stdev(v), abs=1e-9)
+        else:
+            assert math.isnan(d.cur_sd[j, 0])

@@ -34,6 +34,10 @@ def _num(v: Any, spec: str) -> str:
     return "n/a" if v is None else _e(format(v, spec))
 
 
+def _paper(v: float | None) -> str:
+    return "" if v is None else _e(format(v, "g"))
+
+
 def _table(head: list[str], rows: list[list[str]]) -> str:
     h = "".join(f"<th>{_e(c)}</th>" for c in head)
     body = "".join("<tr>" + "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in r) + "</tr>"
@@ -56,9 +60,10 @@ def trend_report(res: TrendResult, figures: Mapping[str, bytes], *, title: str =
     for lab in (la, lb):
         p = j["periods"][lab]
         prow.append([_e(lab), str(p["files"]), str(p["drives"]), str(p["unreadable_files"]),
+                     f"{p['ignored_files']} ({p['sensor_logs_ignored']} sensor logs)",
                      str(p["drive_steps"]), str(p["samples"]), str(p["steps_without_current"])])  # fmt: skip
     parts.append("<h2>Inputs</h2>")
-    parts.append(_table(["period", "files", "drives read", "unreadable", "drive steps", "samples",
+    parts.append(_table(["period", "files", "drives read", "unreadable", "ignored", "drive steps", "samples",
                          "steps without current"], prow))  # fmt: skip
 
     parts.append("<h2>Table 2 / Table 4 rows</h2>")
@@ -66,7 +71,7 @@ def trend_report(res: TrendResult, figures: Mapping[str, bytes], *, title: str =
     for key, text, spec in TABLE2_ROWS:
         v = j["table2"].get(key, {})
         pb, pa = PAPER_TABLE2.get(key, (None, None))
-        rows.append([_e(text), _num(v.get(la), spec), _num(v.get(lb), spec), _num(pb, "g"), _num(pa, "g")])
+        rows.append([_e(text), _num(v.get(la), spec), _num(v.get(lb), spec), _paper(pb), _paper(pa)])
     parts.append(_table(["row", la, lb, "paper before", "paper after"], rows))
     parts.append(
         "<p class='note'>" + "<br>".join(f"{_e(k)}: {_e(v)}" for k, v in j["notes"].items()) + "</p>"

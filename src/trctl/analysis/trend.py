@@ -1042,7 +1042,8 @@ def format_trend(res: Mapping[str, Any]) -> str:
         p = res["periods"][lab]
         lines.append(
             f"{lab}: {p['files']} file(s), {p['drives']} drive(s) read, {p['unreadable_files']} unreadable, "
-            f"{p['drive_steps']} step(s), {p['steps_without_current']} without current"
+            f"{p['ignored_files']} ignored ({p['sensor_logs_ignored']} sensor logs),"
+            f" {p['drive_steps']} step(s), {p['steps_without_current']} without current"
         )
     for s in res["skipped"]:
         lines.append(f"skipped [{s['period']}] {s['row']}: {s['reason']}")

@@ -46,8 +46,11 @@ def _write_atomic(path: Path, text: str) -> None:
 @click.option("--quiet", is_flag=True, help="No tables on stdout, no progress bar.")
 def trend(paths: tuple[str, ...], labels: str, split_by: str | None, json_path: str | None,
           report_path: str | None, fig_dir: str | None, quiet: bool) -> None:  # fmt: skip
-    """Compare drives before and after (paper Sec. 6, Tables 2-4, Figs 14-22):
-    ``trctl trend BEFORE... --vs AFTER...``, or ``trctl trend DRIVES... --split-by trctl``.
+    """Compare drives before and after (paper Sec. 6, Tables 2-4, Figs 14-22).
+
+    \b
+      trctl trend BEFORE... --vs AFTER... [--labels A,B]
+      trctl trend DRIVES... --split-by trctl
 
     Each path is a telemetry file (.parquet, .csv, .mcap), a folder (searched recursively) or a glob;
     one file is one drive. Prints Table 2/4 rows, Table 3 per wheel with a two-sided Welch t-test (the
