@@ -85,9 +85,11 @@ def trend(paths: tuple[str, ...], labels: str, split_by: str | None, json_path: 
 
     bar = None
     progress = None
-    if not quiet and sys.stderr.isatty():
+    try:
         from tqdm import tqdm
-
+    except ImportError:  # the bar is a nicety: without the sim extra, none
+        tqdm = None
+    if not quiet and sys.stderr.isatty() and tqdm is not None:
         bar = tqdm(unit="file", desc="reading drives", leave=False)
 
         def progress(i: int, n: int) -> None:
