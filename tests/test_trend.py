@@ -350,3 +350,24 @@ def test_step_reductions_match_groupby(ids: list[int], vals: list[float]) -> Non
             assert d.cur_sd[j, 0] == pytest.approx(statistics.stdev(v), abs=1e-9)
         else:
             assert math.isnan(d.cur_sd[j, 0])
+
+
+def test_cli_split_by_trctl_and_an_empty_period(tmp_path: Path) -> None:
+    rng = np.random.default_rng(8)
+    d = tmp_path / "drives"
+    d.mkdir()
+    for i in range(2):
+        write_table(d / f"d{i}.parquet", make_drive(rng, [(20, "fwd", True), (8, "tip", False)], 0.3))
+    out = tmp_path / "s.json"
+    args = ["trend", str(d), "--split-by", "trctl", "--json", str(out), "--report", str(tmp_path / "r.html")]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 0, r.output
+    j = json.loads(out.read_text())
+    assert j["split_by"] == "trctl"
+    assert j["periods"]["before"]["drive_steps"] == 2 and j["periods"]["after"]["drive_steps"] == 2
+    assert j["table2"]["pct_turn_in_place"] == {"before": 100.0, "after": 0.0}
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = CliRunner().invoke(main, ["trend", str(empty), "--vs", str(d), "--report", str(tmp_path / "e.html")])
+    assert r.exit_code == 0, r.output
+    assert "folder holds no" in r.output and (tmp_path / "e.html").stat().st_size > 0

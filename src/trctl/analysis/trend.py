@@ -175,12 +175,16 @@ def expand_inputs(args: Iterable[str]) -> tuple[list[Path], list[dict[str, str]]
     for a in args:
         p = Path(a)
         if p.is_dir():
+            found = 0
             for q in sorted(p.rglob("*")):
                 if q.is_file():
                     if q.suffix.lower() in FORMATS:
                         add(q)
+                        found += 1
                     else:
                         ignored += 1
+            if not found:
+                errors.append({"file": a, "error": f"folder holds no {', '.join(FORMATS)} file"})
         elif p.is_file():
             add(p)
         elif glob.has_magic(a):
