@@ -371,3 +371,20 @@ def test_cli_split_by_trctl_and_an_empty_period(tmp_path: Path) -> None:
     r = CliRunner().invoke(main, ["trend", str(empty), "--vs", str(d), "--report", str(tmp_path / "e.html")])
     assert r.exit_code == 0, r.output
     assert "folder holds no" in r.output and (tmp_path / "e.html").stat().st_size > 0
+
+
+def test_step_kind_from_wheel_rates_when_commands_are_not_logged() -> None:
+    """The paper's rule: left and right wheel rates both > 0 forward, both < 0 backward, else TIP."""
+    rng = np.random.default_rng(9)
+    c = make_drive(rng, [(10, "fwd", True), (10, "bwd", True), (10, "tip", False)], 0.3)
+    sid = c["step_id"]
+    left = np.select([sid == 0, sid == 1, sid == 2], [0.1, -0.1, -0.1], 0.0)
+    right = np.select([sid == 0, sid == 1, sid == 2], [0.1, -0.1, 0.1], 0.0)
+    base = {k: v for k, v in c.items() if k not in ("cmd_radius", "cmd_direction")}
+    d = step_values(base | {"f_theta_dot_cmd_lf": left, "f_theta_dot_cmd_rf": right})
+    assert list(d.kind) == [0, 1, 2] and "step kind" not in d.missing
+    rates = {"f_theta_dot_cmd_lf": left, "f_theta_dot_cmd_rf": right}
+    d = step_values({k: v for k, v in c.items() if k != "cmd_direction"} | rates)
+    assert list(d.kind) == [0, 1, 2]
+    d = step_values(base)
+    assert list(d.kind) == [-1, -1, -1] and d.missing["step kind"] == ["cmd_radius", "cmd_direction"]

@@ -438,25 +438,35 @@ def step_values(c: Mapping[str, np.ndarray], *, path: str = "", file_bytes: int 
     t0, t1 = g.first_last(t)
     duration = g.n * dt
 
-    # kind: cmd_radius / cmd_direction, else the paper's left/right wheel-rate rule
-    kind = np.full(S, KIND_UNKNOWN, dtype=np.int64)
+    # kind: TIP from cmd_radius == 0, direction from cmd_direction; without them, the paper's rule on
+    # the commanded rates of a left and a right wheel (same sign: that direction; opposite: TIP)
     rad = _col(c, "cmd_radius")
     dirn = _col(c, "cmd_direction")
-    if rad is not None and dirn is not None:
-        r0 = g.first(rad, allow_inf=True)
-        d0 = g.first(np.where(dirn != 0, dirn, np.nan))
-        kind = np.where(r0 == 0.0, KIND_TIP, np.where(d0 > 0, KIND_FORWARD, np.where(d0 < 0, KIND_BACKWARD,
-                        KIND_UNKNOWN)))  # fmt: skip
-        kind = np.where(np.isnan(r0), KIND_UNKNOWN, kind)
+    lft, rgt = _col(c, "f_theta_dot_cmd_lf"), _col(c, "f_theta_dot_cmd_rf")
+    wheel_dir = np.zeros(S)
+    wheel_tip = np.zeros(S, dtype=bool)
+    if lft is not None and rgt is not None:
+        ml, _ = g.sum_count(lft)
+        mr, _ = g.sum_count(rgt)
+        wheel_dir = np.where((ml > 0) & (mr > 0), 1.0, np.where((ml < 0) & (mr < 0), -1.0, 0.0))
+        wheel_tip = ml * mr < 0
+    if dirn is not None:
+        direction = np.nan_to_num(g.first(np.where(dirn != 0, dirn, np.nan)))
     else:
-        lft, rgt = _col(c, "f_theta_dot_cmd_lf"), _col(c, "f_theta_dot_cmd_rf")
-        if lft is not None and rgt is not None:
-            ml, _ = g.sum_count(lft)
-            mr, _ = g.sum_count(rgt)
-            kind = np.where((ml > 0) & (mr > 0), KIND_FORWARD, np.where((ml < 0) & (mr < 0), KIND_BACKWARD,
-                            np.where(ml * mr < 0, KIND_TIP, KIND_UNKNOWN)))  # fmt: skip
-        else:
-            need("step kind", "cmd_radius", "cmd_direction")
+        direction = wheel_dir
+    if rad is not None:
+        r0 = g.first(rad, allow_inf=True)
+        tip = r0 == 0.0
+        known = ~np.isnan(r0)
+    else:
+        tip, known = wheel_tip, wheel_tip | (wheel_dir != 0)
+    if rad is None and (lft is None or rgt is None):
+        need("step kind", "cmd_radius")
+    if dirn is None and (lft is None or rgt is None):
+        need("step kind", "cmd_direction")
+    kind = np.where(tip, KIND_TIP, np.where(direction > 0, KIND_FORWARD,
+                    np.where(direction < 0, KIND_BACKWARD, KIND_UNKNOWN)))  # fmt: skip
+    kind = np.where(known, kind, KIND_UNKNOWN)
     kind = kind.astype(np.int64)
 
     act = _col(c, "f_trctl_active")
