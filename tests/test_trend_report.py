@@ -65,6 +65,8 @@ def test_report_escapes_file_names(tmp_path: Path) -> None:
 
 @pytest.mark.skipif(not Path(CHROMIUM).exists() and not IN_CI, reason="no /usr/bin/chromium (outside CI)")
 def test_report_in_headless_chromium(tmp_path: Path) -> None:
+    if not IN_CI:
+        pytest.importorskip("selenium")
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
