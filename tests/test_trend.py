@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from _drive_logs import WHEELS, make_drive
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trctl.analysis.trend import (
     RESERVED_KEYS,
@@ -20,7 +22,6 @@ from trctl.analysis.trend import (
     expand_inputs,
     load_drive,
     step_values,
-    strict_json,
     trend,
 )
 from trctl.cli import main
@@ -208,14 +209,6 @@ def test_missing_columns_and_broken_file_are_reported_rest_analysed(tmp_path: Pa
     json.dumps(res, allow_nan=False)
 
 
-def test_strict_json_replaces_nonfinite() -> None:
-    x = strict_json(
-        {"a": math.nan, "b": [np.inf, np.float64(1.5), np.int64(2)], "c": np.array([np.nan, 1.0])}
-    )
-    assert x == {"a": None, "b": [None, 1.5, 2], "c": [None, 1.0]}
-    json.dumps(x, allow_nan=False)
-
-
 def test_empty_periods_give_nulls_not_nan(tmp_path: Path) -> None:
     rng = np.random.default_rng(1)
     c = make_drive(rng, [(2, "fwd", False)], 0.3)  # one step: no SD test possible
@@ -298,3 +291,100 @@ def test_info_agrees_with_trend_for_one_file(tmp_path: Path) -> None:
     assert info["speed_ratio"]["deciles"][5] == pytest.approx(statistics.median(ref), abs=1e-12)
     r = CliRunner().invoke(main, ["info", str(f)])
     assert "deciles" in r.output and "step currents" in r.output
+
+
+def test_sensor_logs_are_not_drives_but_lend_their_step_geometry(tmp_path: Path) -> None:
+    rng = np.random.default_rng(4)
+    c = make_drive(rng, [(20, "arc", True), (20, "arc", True), (20, "fwd", True)], 0.3)
+    # the rover turns by yaw = 3.5 deg over the first arc and 5 deg over the second, commanded 3.5 and 3.9
+    sid = c["step_id"]
+    for k, turn in ((0, 3.5), (1, 5.0)):
+        rows = np.flatnonzero(sid == k)
+        c["yaw"][rows] = np.radians(np.linspace(0.0, turn, rows.size))
+    write_table(tmp_path / "d.parquet", c)
+    sens = {"time": c["time"], "step_id": sid, "step_length": np.where(sid >= 0, 0.2, 0.0),
+            "step_delta_heading": np.radians(np.select([sid == 0, sid == 1], [3.5, 3.9], 0.0))}  # fmt: skip
+    write_table(tmp_path / "d.sensors.parquet", sens, topic="sensors")
+    write_table(tmp_path / "other.parquet", sens, topic="sensors")
+    res = trend([str(tmp_path)], [str(tmp_path)]).json
+    p = res["periods"]["before"]
+    assert p["drives"] == 1 and p["sensor_logs_ignored"] == 2 and p["step_geometry_from_sensor_logs"] == 1
+    t2 = res["table2"]
+    assert t2["arcs_399_n"]["before"] == 2
+    # |yaw change - delta heading|: 0 and 1.1 deg
+    assert t2["heading_error_399_arcs_deg"]["before"] == pytest.approx(0.55, abs=1e-9)
+
+
+@pytest.mark.parametrize("ext", [".parquet", ".csv", ".mcap"])
+def test_read_table_columns_subset(tmp_path: Path, ext: str) -> None:
+    from trctl.io.logs import read_table
+
+    c = make_drive(np.random.default_rng(0), [(5, "fwd", True)], 0.3)
+    write_table(tmp_path / f"a{ext}", c)
+    t = read_table(tmp_path / f"a{ext}", columns=("current_lf", "time", "not_there"))
+    assert list(t.columns) == ["time", "current_lf"]
+    np.testing.assert_array_equal(t.columns["current_lf"], c["current_lf"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    ids=st.lists(st.integers(-1, 4), min_size=1, max_size=60),
+    vals=st.lists(st.floats(-5, 5) | st.just(math.nan), min_size=60, max_size=60),
+)
+def test_step_reductions_match_groupby(ids: list[int], vals: list[float]) -> None:
+    """Per-step mean, SD (ddof 1), max and count against itertools.groupby over the rows."""
+    n = len(ids)
+    c = {"step_id": np.asarray(ids, dtype=np.int64), "current_lf": np.asarray(vals[:n])}
+    d = step_values(c)
+    groups = [(k, [vals[i] for i in rows]) for k, rows in itertools.groupby(range(n), key=lambda i: ids[i])]
+    groups = [(k, [x for x in v if math.isfinite(x)]) for k, v in groups if k >= 0]
+    assert d.steps == len(groups) and list(d.step_id) == [k for k, _ in groups]
+    for j, (_, v) in enumerate(groups):
+        assert d.cur_n[j, 0] == len(v)
+        if v:
+            assert d.cur_mean[j, 0] == pytest.approx(statistics.fmean(v), abs=1e-9)
+            assert d.cur_max[j, 0] == max(v)
+        else:
+            assert math.isnan(d.cur_mean[j, 0]) and math.isnan(d.cur_max[j, 0])
+        if len(v) > 1:
+            assert d.cur_sd[j, 0] == pytest.approx(statistics.stdev(v), abs=1e-9)
+        else:
+            assert math.isnan(d.cur_sd[j, 0])
+
+
+def test_cli_split_by_trctl_and_an_empty_period(tmp_path: Path) -> None:
+    rng = np.random.default_rng(8)
+    d = tmp_path / "drives"
+    d.mkdir()
+    for i in range(2):
+        write_table(d / f"d{i}.parquet", make_drive(rng, [(20, "fwd", True), (8, "tip", False)], 0.3))
+    out = tmp_path / "s.json"
+    args = ["trend", str(d), "--split-by", "trctl", "--json", str(out), "--report", str(tmp_path / "r.html")]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 0, r.output
+    j = json.loads(out.read_text())
+    assert j["split_by"] == "trctl"
+    assert j["periods"]["before"]["drive_steps"] == 2 and j["periods"]["after"]["drive_steps"] == 2
+    assert j["table2"]["pct_turn_in_place"] == {"before": 100.0, "after": 0.0}
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = CliRunner().invoke(main, ["trend", str(empty), "--vs", str(d), "--report", str(tmp_path / "e.html")])
+    assert r.exit_code == 0, r.output
+    assert "folder holds no" in r.output and (tmp_path / "e.html").stat().st_size > 0
+
+
+def test_step_kind_from_wheel_rates_when_commands_are_not_logged() -> None:
+    """The paper's rule: left and right wheel rates both > 0 forward, both < 0 backward, else TIP."""
+    rng = np.random.default_rng(9)
+    c = make_drive(rng, [(10, "fwd", True), (10, "bwd", True), (10, "tip", False)], 0.3)
+    sid = c["step_id"]
+    left = np.select([sid == 0, sid == 1, sid == 2], [0.1, -0.1, -0.1], 0.0)
+    right = np.select([sid == 0, sid == 1, sid == 2], [0.1, -0.1, 0.1], 0.0)
+    base = {k: v for k, v in c.items() if k not in ("cmd_radius", "cmd_direction")}
+    d = step_values(base | {"f_theta_dot_cmd_lf": left, "f_theta_dot_cmd_rf": right})
+    assert list(d.kind) == [0, 1, 2] and "step kind" not in d.missing
+    rates = {"f_theta_dot_cmd_lf": left, "f_theta_dot_cmd_rf": right}
+    d = step_values({k: v for k, v in c.items() if k != "cmd_direction"} | rates)
+    assert list(d.kind) == [0, 1, 2]
+    d = step_values(base)
+    assert list(d.kind) == [-1, -1, -1] and d.missing["step kind"] == ["cmd_radius", "cmd_direction"]

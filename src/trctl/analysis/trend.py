@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.strict_json import jsonable
 from ..io.telemetry import SUFFIXES
 
 __all__ = [
@@ -72,12 +73,15 @@ __all__ = [
     "SLIP_MIN_LENGTH_M",
     "TABLE3_WHEELS",
     "TEST_NOTE",
+    "TREND_COLUMNS",
     "DriveData",
+    "NotADrive",
     "Period",
     "TrendResult",
     "TABLE2_ROWS",
     "expand_inputs",
     "format_trend",
+    "is_sensor_log",
     "period_ratio",
     "period_summary",
     "split_by_trctl",
@@ -87,7 +91,6 @@ __all__ = [
     "load_period",
     "nonstraight_heading_error",
     "step_values",
-    "strict_json",
     "trend",
     "welch",
 ]
@@ -105,6 +108,15 @@ TEST_NOTE = (
     "significant at alpha = 0.05; the paper does not name its test"
 )
 _NOMINAL_DT = 1.0 / 8.0
+
+#: Every column ``trend`` reads (a file's other columns are not read).
+TREND_COLUMNS: tuple[str, ...] = (
+    "time", "step_id", "cmd_radius", "cmd_direction", "odometry", "f_trctl_active", "f_trctl_speed_ratio",
+    "roll", "pitch", "yaw", "bogie_l", "bogie_r", "differential", "step_length", "step_delta_heading",
+    "f_theta_dot_cmd_lf", "f_theta_dot_cmd_rf", *(n for p in POSITION_COLUMNS for n in p),
+    *(f"{p}_{s}" for p in ("current", "slip", "f_wheel_rate_cmd", "f_wheel_rate_ack") for s in SUFFIXES),
+    *(f"f_wheelie_{w}" for w in ("lm", "lr", "rm", "rr")),
+)  # fmt: skip
 _PER_STEP_ROWS = 200_000  # figure samples kept per period (decimated beyond)
 
 #: The paper's Table 3 (3.6 km before/after, A; reduction %): wheel -> (mean before, after, %, SD before,
@@ -141,24 +153,6 @@ PAPER_TABLE2: dict[str, tuple[float | None, float | None]] = {
 }
 
 
-def strict_json(x: Any) -> Any:
-    """``x`` with every non-finite float replaced by ``None`` and numpy scalars and arrays made plain,
-    so ``json.dumps(..., allow_nan=False)`` accepts it (strict JSON has no NaN or Infinity)."""
-    if isinstance(x, Mapping):
-        return {str(k): strict_json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [strict_json(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return [strict_json(v) for v in x.tolist()]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 # ------------------------------------------------------------------------------------------ inputs
 def expand_inputs(args: Iterable[str]) -> tuple[list[Path], list[dict[str, str]], int]:
     """Files named by ``args``: a file as given, a folder searched recursively for ``.parquet``,
@@ -181,12 +175,16 @@ def expand_inputs(args: Iterable[str]) -> tuple[list[Path], list[dict[str, str]]
     for a in args:
         p = Path(a)
         if p.is_dir():
+            found = 0
             for q in sorted(p.rglob("*")):
                 if q.is_file():
                     if q.suffix.lower() in FORMATS:
                         add(q)
+                        found += 1
                     else:
                         ignored += 1
+            if not found:
+                errors.append({"file": a, "error": f"folder holds no {', '.join(FORMATS)} file"})
         elif p.is_file():
             add(p)
         elif glob.has_magic(a):
@@ -245,6 +243,7 @@ class DriveData:
     ratio_step: np.ndarray
     s_step: np.ndarray
     s_series: dict[str, np.ndarray]  # roll, pitch, bogie_l, bogie_r, differential (deg); x, y, elev (m)
+    note: str = ""
 
     @property
     def steps(self) -> int:
@@ -338,16 +337,69 @@ def _period_of(t: np.ndarray | None) -> float:
     return float(np.median(d)) if d.size else _NOMINAL_DT
 
 
+class NotADrive(ValueError):
+    """A log that is not a drive's telemetry (``trctl simulate``'s sensor log): ignored, counted."""
+
+
+def is_sensor_log(path: Path) -> bool:
+    """``trctl simulate`` names its sensor log ``<drive>.sensors.<ext>`` beside the telemetry."""
+    return path.stem.endswith(".sensors")
+
+
+def _sensor_log_of(path: Path) -> Path | None:
+    q = path.with_name(f"{path.stem}.sensors{path.suffix}")
+    return q if q.is_file() else None
+
+
+def _steps_from_sensor_log(c: dict[str, np.ndarray], path: Path) -> str:
+    """Fill ``step_length`` / ``step_delta_heading`` of a telemetry table that lacks them from the
+    drive's sensor log (same ``step_id``), when ``trctl simulate`` wrote one beside it; returns a note."""
+    from ..io.logs import LogError, read_table
+
+    q = _sensor_log_of(path)
+    if q is None or "step_id" not in c:
+        return ""
+    try:
+        s = read_table(q, columns=("step_id", "step_length", "step_delta_heading")).columns
+    except LogError:
+        return ""
+    if not all(k in s for k in ("step_id", "step_length", "step_delta_heading")):
+        return ""
+    sid = np.asarray(s["step_id"]).astype(np.int64)
+    ok = sid >= 0
+    ids, first = np.unique(sid[ok], return_index=True)
+    rows = np.flatnonzero(ok)[first]
+    tel = np.asarray(c["step_id"]).astype(np.int64)
+    pos = np.clip(np.searchsorted(ids, tel), 0, max(ids.size - 1, 0))
+    hit = (tel >= 0) & (ids.size > 0) & (ids[pos] == tel) if ids.size else np.zeros(tel.size, bool)
+    for k in ("step_length", "step_delta_heading"):
+        if k not in c:
+            v = np.asarray(s[k], dtype=np.float64)[rows] if ids.size else np.zeros(0)
+            c[k] = np.where(hit, v[pos] if ids.size else np.nan, np.nan)
+    return f"step_length and step_delta_heading from {q.name}"
+
+
 def load_drive(path: str | os.PathLike[str], *, table: Mapping[str, np.ndarray] | None = None) -> DriveData:
     """Read one drive file (``trctl.io.logs.read_table``) and reduce it to its steps; ``table`` gives
-    the columns directly (``path`` then only names it). Raises ``LogError`` for an unreadable file
-    and ``ValueError`` for a table without a ``step_id`` column or with columns of unequal length."""
+    the columns directly (``path`` then only names it). A telemetry file without ``step_length`` /
+    ``step_delta_heading`` takes them from its ``trctl simulate`` sensor log when one lies beside it.
+    Raises ``LogError`` for an unreadable file, ``NotADrive`` for a sensor log and ``ValueError`` for
+    a table without a ``step_id`` column or with columns of unequal length."""
     from ..io.logs import read_table
 
     p = Path(path)
-    c = dict(table) if table is not None else read_table(p).columns
+    if table is None:
+        t = read_table(p, columns=TREND_COLUMNS)
+        if t.topic == "sensors" or is_sensor_log(p):
+            raise NotADrive(f"{p}: a sensor log (topic {t.topic!r}), not a drive's telemetry")
+        c = dict(t.columns)
+        note = _steps_from_sensor_log(c, p) if "step_delta_heading" not in c else ""
+    else:
+        c, note = dict(table), ""
     size = p.stat().st_size if table is None else 0
-    return step_values(c, path=str(p), file_bytes=size)
+    d = step_values(c, path=str(p), file_bytes=size)
+    d.note = note
+    return d
 
 
 def step_values(c: Mapping[str, np.ndarray], *, path: str = "", file_bytes: int = 0) -> DriveData:
@@ -386,25 +438,35 @@ def step_values(c: Mapping[str, np.ndarray], *, path: str = "", file_bytes: int 
     t0, t1 = g.first_last(t)
     duration = g.n * dt
 
-    # kind: cmd_radius / cmd_direction, else the paper's left/right wheel-rate rule
-    kind = np.full(S, KIND_UNKNOWN, dtype=np.int64)
+    # kind: TIP from cmd_radius == 0, direction from cmd_direction; without them, the paper's rule on
+    # the commanded rates of a left and a right wheel (same sign: that direction; opposite: TIP)
     rad = _col(c, "cmd_radius")
     dirn = _col(c, "cmd_direction")
-    if rad is not None and dirn is not None:
-        r0 = g.first(rad, allow_inf=True)
-        d0 = g.first(np.where(dirn != 0, dirn, np.nan))
-        kind = np.where(r0 == 0.0, KIND_TIP, np.where(d0 > 0, KIND_FORWARD, np.where(d0 < 0, KIND_BACKWARD,
-                        KIND_UNKNOWN)))  # fmt: skip
-        kind = np.where(np.isnan(r0), KIND_UNKNOWN, kind)
+    lft, rgt = _col(c, "f_theta_dot_cmd_lf"), _col(c, "f_theta_dot_cmd_rf")
+    wheel_dir = np.zeros(S)
+    wheel_tip = np.zeros(S, dtype=bool)
+    if lft is not None and rgt is not None:
+        ml, _ = g.sum_count(lft)
+        mr, _ = g.sum_count(rgt)
+        wheel_dir = np.where((ml > 0) & (mr > 0), 1.0, np.where((ml < 0) & (mr < 0), -1.0, 0.0))
+        wheel_tip = ml * mr < 0
+    if dirn is not None:
+        direction = np.nan_to_num(g.first(np.where(dirn != 0, dirn, np.nan)))
     else:
-        lft, rgt = _col(c, "f_theta_dot_cmd_lf"), _col(c, "f_theta_dot_cmd_rf")
-        if lft is not None and rgt is not None:
-            ml, _ = g.sum_count(lft)
-            mr, _ = g.sum_count(rgt)
-            kind = np.where((ml > 0) & (mr > 0), KIND_FORWARD, np.where((ml < 0) & (mr < 0), KIND_BACKWARD,
-                            np.where(ml * mr < 0, KIND_TIP, KIND_UNKNOWN)))  # fmt: skip
-        else:
-            need("step kind", "cmd_radius", "cmd_direction")
+        direction = wheel_dir
+    if rad is not None:
+        r0 = g.first(rad, allow_inf=True)
+        tip = r0 == 0.0
+        known = ~np.isnan(r0)
+    else:
+        tip, known = wheel_tip, wheel_tip | (wheel_dir != 0)
+    if rad is None and (lft is None or rgt is None):
+        need("step kind", "cmd_radius")
+    if dirn is None and (lft is None or rgt is None):
+        need("step kind", "cmd_direction")
+    kind = np.where(tip, KIND_TIP, np.where(direction > 0, KIND_FORWARD,
+                    np.where(direction < 0, KIND_BACKWARD, KIND_UNKNOWN)))  # fmt: skip
+    kind = np.where(known, kind, KIND_UNKNOWN)
     kind = kind.astype(np.int64)
 
     act = _col(c, "f_trctl_active")
@@ -558,6 +620,7 @@ class Period:
     files: int = 0
     ignored_files: int = 0
     drives_without_steps: int = 0
+    sensor_logs: int = 0
 
     def cat(self, name: str) -> np.ndarray:
         """Per-step attribute ``name`` of every selected step, concatenated over drives."""
@@ -581,8 +644,16 @@ def load_period(
     files, errors, ignored = expand_inputs(args)
     per = Period(label=label, errors=list(errors), files=len(files), ignored_files=ignored)
     for i, f in enumerate(files):
+        if is_sensor_log(f):
+            per.ignored_files += 1
+            per.sensor_logs += 1
+            continue
         try:
             d = load_drive(f)
+        except NotADrive:
+            per.ignored_files += 1
+            per.sensor_logs += 1
+            continue
         except (LogError, ValueError, OSError) as e:
             msg = " ".join(str(e).split())
             per.errors.append({"file": str(f), "error": msg})
@@ -600,7 +671,7 @@ def split_by_trctl(per: Period, labels: tuple[str, str]) -> tuple[Period, Period
     """Two periods from one: the steps without TRCTL active (first) and with it (second); the steps of
     drives without ``f_trctl_active`` go to neither and are counted in ``skipped``."""
     a = Period(label=labels[0], errors=per.errors, files=per.files, ignored_files=per.ignored_files,
-               drives_without_steps=per.drives_without_steps)  # fmt: skip
+               drives_without_steps=per.drives_without_steps, sensor_logs=per.sensor_logs)  # fmt: skip
     b = Period(label=labels[1], files=per.files)
     for d in per.drives:
         a.drives.append(d)
@@ -826,6 +897,8 @@ def trend(
         out["periods"][per.label] = {
             "files": per.files,
             "ignored_files": per.ignored_files,
+            "sensor_logs_ignored": per.sensor_logs,
+            "step_geometry_from_sensor_logs": sum(1 for d in per.drives if d.note),
             "unreadable_files": len(per.errors),
             "drives": len(per.drives),
             "drives_used": int(sum(1 for m in per.masks if m.any())),
@@ -895,7 +968,7 @@ def trend(
         "telemetry_mbit_per_m": "file size on disk over odometry",
         "table3": TEST_NOTE,
     }
-    return TrendResult(json=strict_json(out), periods=periods)
+    return TrendResult(json=jsonable(out), periods=periods)
 
 
 #: Table 2 rows in print order: (key, text, format).
@@ -983,7 +1056,8 @@ def format_trend(res: Mapping[str, Any]) -> str:
         p = res["periods"][lab]
         lines.append(
             f"{lab}: {p['files']} file(s), {p['drives']} drive(s) read, {p['unreadable_files']} unreadable, "
-            f"{p['drive_steps']} step(s), {p['steps_without_current']} without current"
+            f"{p['ignored_files']} ignored ({p['sensor_logs_ignored']} sensor logs),"
+            f" {p['drive_steps']} step(s), {p['steps_without_current']} without current"
         )
     for s in res["skipped"]:
         lines.append(f"skipped [{s['period']}] {s['row']}: {s['reason']}")
@@ -1022,4 +1096,4 @@ def period_summary(per: Period) -> dict[str, Any]:
             },  # fmt: skip
         },
     }
-    return strict_json(out)
+    return jsonable(out)
