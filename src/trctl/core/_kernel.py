@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from .geometry import RoverGeometry
 
 #: Samples per tile: the scratch rows of one tile (about 100 x TILE doubles) stay in L1/L2.
-TILE = 64
+TILE = 32
 
 
 def _jit(f):
@@ -150,15 +150,8 @@ def _finite(x):
 
 
 @_inline
-def _screen(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5, lim):
-    """Validity of one sample's inputs (``contact.input_valid``) into column u of the scratch rows."""
-    w = lim[4]  # |x| <= w is False for NaN: the rate bounds also reject non-finite rates
-    sok = (abs(bd) <= w) & (abs(wx) <= w) & (abs(wy) <= w) & (abs(wz) <= w) & (abs(b) <= lim[2])
-    b0 = b if sok else 0.0
-    okl = _finite(rl) & (abs(rl) <= lim[3])
-    okr = _finite(rr) & (abs(rr) <= lim[3])
-    bl = okl & (abs(rdl) <= w)
-    br = okr & (abs(rdr) <= w)
+def _put(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5):
+    """One sample's raw inputs into column u of the scratch rows (``_screen`` then checks them)."""
     T = TILE
     S[_WX * T + u] = wx
     S[_WY * T + u] = wy
@@ -166,24 +159,61 @@ def _screen(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5, l
     S[_BD * T + u] = bd
     S[_RDL * T + u] = rdl
     S[_RDR * T + u] = rdr
-    S[_CB * T + u] = b0  # the trigonometry pass replaces the angles by their cosines
-    S[_CL * T + u] = b0 + rl if okl else 0.0
-    S[_CR * T + u] = -b0 + rr if okr else 0.0
-    ps = (p0, p1, p2, p3, p4, p5)
-    for j in range(6):
-        p = ps[j]
-        ok = sok & _finite(p) & (abs(p) < PSI_MAX)
-        if j >= 2:
-            ok = ok & (bl if j % 2 == 0 else br)
-        S[(_OK + j) * T + u] = 1.0 if ok else 0.0
-        S[(_PSI + j) * T + u] = p if ok else 0.0
+    S[_CB * T + u] = b
+    S[_CL * T + u] = rl
+    S[_CR * T + u] = rr
+    S[_PSI * T + u] = p0
+    S[(_PSI + 1) * T + u] = p1
+    S[(_PSI + 2) * T + u] = p2
+    S[(_PSI + 3) * T + u] = p3
+    S[(_PSI + 4) * T + u] = p4
+    S[(_PSI + 5) * T + u] = p5
+
+
+@_jit
+def _screen(S, m, lim):
+    """Validity of the tile's inputs (``contact.input_valid``): per-wheel flags, and the angles the
+    trigonometry pass takes (beta, beta + rho_l, -beta + rho_r, psi; 0 where invalid)."""
+    T = TILE
+    w = lim[4]  # |x| <= w is False for NaN: the rate bounds also reject non-finite rates
+    bmax = lim[2]
+    rmax = lim[3]
+    for u in range(m):
+        b = S[_CB * T + u]
+        rl = S[_CL * T + u]
+        rr = S[_CR * T + u]
+        sok = (abs(S[_BD * T + u]) <= w) & (abs(S[_WX * T + u]) <= w) & (abs(S[_WY * T + u]) <= w)
+        sok = sok & (abs(S[_WZ * T + u]) <= w) & (abs(b) <= bmax)
+        b0 = b if sok else 0.0
+        okl = _finite(rl) & (abs(rl) <= rmax)
+        okr = _finite(rr) & (abs(rr) <= rmax)
+        bl = okl & (abs(S[_RDL * T + u]) <= w)
+        br = okr & (abs(S[_RDR * T + u]) <= w)
+        S[_CB * T + u] = b0  # the trigonometry pass replaces the angles by their cosines
+        S[_CL * T + u] = b0 + rl if okl else 0.0
+        S[_CR * T + u] = -b0 + rr if okr else 0.0
+        f = 1.0 if sok else 0.0
+        fl = 1.0 if sok & bl else 0.0
+        fr = 1.0 if sok & br else 0.0
+        S[_OK * T + u] = f  # the wheels' flags before their steering angle is checked
+        S[(_OK + 1) * T + u] = f
+        S[(_OK + 2) * T + u] = fl
+        S[(_OK + 3) * T + u] = fr
+        S[(_OK + 4) * T + u] = fl
+        S[(_OK + 5) * T + u] = fr
+    for j in range(6):  # the wheel loop outside: LLVM vectorises only innermost loops
+        for u in range(m):
+            p = S[(_PSI + j) * T + u]
+            ok = (S[(_OK + j) * T + u] != 0.0) & _finite(p) & (abs(p) < PSI_MAX)
+            S[(_OK + j) * T + u] = 1.0 if ok else 0.0
+            S[(_PSI + j) * T + u] = p if ok else 0.0
 
 
 @_jit
 def _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim):
     for u in range(m):
-        i = i0 + u
-        _screen(
+        i = np.uint64(i0 + u)
+        _put(
             S,
             u,
             omega[i, 0],
@@ -201,8 +231,8 @@ def _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim):
             psi[i, 3],
             psi[i, 4],
             psi[i, 5],
-            lim,
         )
+    _screen(S, m, lim)
 
 
 @_jit
@@ -456,14 +486,26 @@ def _choose(S, m, Rw):
 
 
 @_inline
-def _rates_screen(S, u, e0, e1, e2, e3, e4, e5):
+def _rates_put(S, u, e0, e1, e2, e3, e4, e5):
     T = TILE
-    es = (e0, e1, e2, e3, e4, e5)
+    S[_E * T + u] = e0
+    S[(_E + 1) * T + u] = e1
+    S[(_E + 2) * T + u] = e2
+    S[(_E + 3) * T + u] = e3
+    S[(_E + 4) * T + u] = e4
+    S[(_E + 5) * T + u] = e5
+
+
+@_jit
+def _rates_screen(S, m):
+    """Contact angles that are not finite or not within (-pi/2, pi/2) are flagged and taken as 0."""
+    T = TILE
     for j in range(6):
-        e = es[j]
-        ok = _finite(e) & (abs(e) < math.pi / 2)
-        S[(_E + j) * T + u] = e if ok else 0.0
-        S[(_EOK + j) * T + u] = 1.0 if ok else 0.0
+        for u in range(m):
+            e = S[(_E + j) * T + u]
+            ok = _finite(e) & (abs(e) < math.pi / 2)
+            S[(_E + j) * T + u] = e if ok else 0.0
+            S[(_EOK + j) * T + u] = 1.0 if ok else 0.0
 
 
 @_jit
@@ -552,7 +594,7 @@ def _rules(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
     return xd, zd, wz, k, all_failed, use_planar, is_scaled
 
 
-@_jit
+@_inline
 def _planar_index(planar_td):
     pk = 0
     for j in range(6):
@@ -561,7 +603,7 @@ def _planar_index(planar_td):
     return pk
 
 
-@_jit
+@_inline
 def _rates_out(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
     """Column u's result: the chosen candidate where it is within the cap, else ``_rules``; clipped."""
     T = TILE
@@ -624,7 +666,8 @@ def rates_batch(
         _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim)
         for u in range(m):
             i = i0 + u if eta.shape[0] > 1 else 0  # one row broadcasts over the samples
-            _rates_screen(S, u, eta[i, 0], eta[i, 1], eta[i, 2], eta[i, 3], eta[i, 4], eta[i, 5])
+            _rates_put(S, u, eta[i, 0], eta[i, 1], eta[i, 2], eta[i, 3], eta[i, 4], eta[i, 5])
+        _rates_screen(S, m)
         _trig(S, m)
         _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma)
         _choose(S, m, Rw)
@@ -669,7 +712,7 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
     straight = par[6] != 0.0
     radius, direction, mode, rev = par[7], par[8], int(par[9]), par[10] != 0.0
     if rev:  # omega * (-1, -1, 1), rho and rho_dot -(right, left), psi and fallback in wheel order 5..0
-        _screen(
+        _put(
             S,
             0,
             -x[0],
@@ -687,11 +730,10 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             x[11],
             x[10],
             x[9],
-            lim,
         )
         _contact_screen(S, 0, v0, 0.0, 0.0, -x[20], -x[19], -x[18], -x[17], -x[16], -x[15])
     else:
-        _screen(
+        _put(
             S,
             0,
             x[0],
@@ -709,9 +751,9 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             x[12],
             x[13],
             x[14],
-            lim,
         )
         _contact_screen(S, 0, v0, 0.0, 0.0, x[15], x[16], x[17], x[18], x[19], x[20])
+    _screen(S, 1, lim)
     _trig(S, 1)
     _contact_wheels(S, 1, min_speed, L, lim)
     eta = np.empty(6)
@@ -743,7 +785,8 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             b[12 + j] = False
         xd, zd, wz, fb, sc = pxd, 0.0, pwz, True, False
     else:
-        _rates_screen(S, 0, eta[0], eta[1], eta[2], eta[3], eta[4], eta[5])
+        _rates_put(S, 0, eta[0], eta[1], eta[2], eta[3], eta[4], eta[5])
+        _rates_screen(S, 1)
         want = direction if straight else direction * (1.0 if radius > 0 else -1.0)
         sing = SINGULAR * (1.0 if straight else max(1.0, abs(radius)))
         _rates_wheels(S, 1, L, lim, Rw, cap, straight, radius, want, sing, sigma)
