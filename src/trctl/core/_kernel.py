@@ -6,16 +6,19 @@ The numpy functions are the readable reference; ``tests/test_kernel.py`` proves 
 batch path bit for bit. Everything here is in the internal (paper) frame; the public functions convert
 (conventions §9), except ``sample_kernel``, which converts a reversed rover itself.
 
-Layout. Samples go in tiles of ``TILE``. A scalar pass screens one tile's inputs (the validity rules of
-``contact.input_valid``) into a scratch array with one row of ``TILE`` values per quantity; then every
-pass is a loop over the tile with no calls and no stores outside the scratch array, which LLVM turns
-into SIMD code: the per-sample trigonometry, one pass per wheel for its chain, contact angle or rows
-and step-(1) candidate, the argmin over the six candidates, step (2). A last scalar pass writes the
-outputs and takes the rare samples that need the cap rules 2-4 (``_rules``) through the sample-by-sample
-code. Libm's sin, cos and atan are scalar calls that block this, so ``sincos`` and ``atan`` are
-fdlibm's polynomials (the same coefficients as glibc's and the C yardstick's fast build), branch-free:
-measured against numpy, |error| <= 2.3e-16 for sin/cos on |x| <= 4 and 1 ulp for atan (``tests/
-test_kernel.py``), well inside the 1e-12 the kernels are held to.
+Layout. Samples go in tiles of ``TILE``. A scalar pass copies one tile's inputs into a scratch array
+with one row of ``TILE`` values per quantity; then every pass is a loop over the tile with no calls and
+no memory touched but the scratch array, which LLVM turns into SIMD code: the input screening (the
+validity rules of ``contact.input_valid``), the per-sample trigonometry, one pass per wheel for its
+chain, contact angle or rows and step-(1) candidate, the argmin over the six candidates, step (2).
+Wheel loops sit outside sample loops (LLVM vectorises innermost loops only) and scratch offsets are
+unsigned (numba then emits no negative-index wrap, which hides the addresses from the vectoriser). A
+last scalar pass writes the outputs and takes the few samples that need the cap rules 2-4 (``_rules``)
+through the sample-by-sample code. Libm's sin, cos and atan are scalar calls that block this, so
+``sincos`` and ``atan`` are fdlibm's polynomials (the coefficients of glibc's and of the C yardstick's
+fast build) evaluated branch-free: within 2.3e-16 of numpy's sin and cos for |x| <= 1e5 (2 ulp for
+|x| <= 4; the kernels only see |x| < 2) and 2 ulp of numpy's arctan (``tests/test_kernel.py``), far
+inside the 1e-12 the kernels are held to against the numpy reference.
 """
 
 from __future__ import annotations
@@ -349,8 +352,8 @@ def _contact_screen(S, u, v0, v1, v2, f0, f1, f2, f3, f4, f5):
 def contact_batch(
     omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, min_speed, L, lim, eta, failed, valid
 ):
-    """Contact angles of every sample into ``eta`` (N, 6), ``failed`` (N, 6) and the wheels' input
-    validity ``valid`` (N, 6) (``contact.input_valid``)."""
+    """Contact angles of every sample into ``eta`` (N, 6), ``failed`` (N, 6) and, unless ``valid`` has
+    no row per sample, the wheels' input validity into ``valid`` (N, 6) (``contact.input_valid``)."""
     n = beta.shape[0]
     T = TILE
     S = np.empty(_ROWS * T)
@@ -378,11 +381,15 @@ def contact_batch(
         _trig(S, m)
         _contact_wheels(S, m, min_speed, L, lim)
         for u in range(m):
-            i = i0 + u
+            i = np.uint64(i0 + u)
             for j in range(6):
                 eta[i, j] = S[(_ETA + j) * T + u]
                 failed[i, j] = S[(_CF + j) * T + u] != 0.0
-                valid[i, j] = S[(_OK + j) * T + u] != 0.0
+        if valid.shape[0] == n:
+            for u in range(m):
+                i = np.uint64(i0 + u)
+                for j in range(6):
+                    valid[i, j] = S[(_OK + j) * T + u] != 0.0
 
 
 # ------------------------------------------------------------------------------------------ rates
@@ -672,7 +679,7 @@ def rates_batch(
         _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma)
         _choose(S, m, Rw)
         for u in range(m):
-            i = i0 + u
+            i = np.uint64(i0 + u)
             xd, zd, wz, k, all_failed, fb, sc = _rates_out(
                 S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td
             )
@@ -830,9 +837,9 @@ def contact_into(
     failed: np.ndarray,
     valid: np.ndarray,
 ) -> None:
-    """Contact angles (internal frame) into ``eta``, ``failed``, ``valid`` (N, 6). ``state``: omega,
-    beta, beta_dot, rho, rho_dot, psi as ``RoverState`` holds them; ``v_body`` (N, 3) or (1, 3);
-    ``fallback`` (N, 6) or (1, 6)."""
+    """Contact angles (internal frame) into ``eta``, ``failed``, ``valid`` (N, 6; a (0, 6) ``valid``
+    skips it). ``state``: omega, beta, beta_dot, rho, rho_dot, psi as ``RoverState`` holds them;
+    ``v_body`` (N, 3) or (1, 3); ``fallback`` (N, 6) or (1, 6)."""
     contact_batch(
         *(_ro(a) for a in state), _ro(v_body), _ro(fallback), float(min_speed), L, lim, eta, failed, valid
     )

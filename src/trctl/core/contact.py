@@ -78,7 +78,7 @@ def _contact_internal(
     res = out if out is not None else ContactAngles(np.empty((s.n, 6)), np.empty((s.n, 6), dtype=bool))
     state = (s.omega, s.beta, s.beta_dot, s.rho, s.rho_dot, s.psi)
     _kernel.contact_into(
-        state, v_body, fallback, min_speed, L, lim, res.eta, res.failed, np.empty((s.n, 6), dtype=bool)
+        state, v_body, fallback, min_speed, L, lim, res.eta, res.failed, np.empty((0, 6), dtype=bool)
     )
     return res
 
