@@ -81,7 +81,7 @@ def _solve_candidates(
             xdot = (rhs1 * R.a2 - R.Q * rhs2) / det
             zdot = (R.P * rhs2 - R.a1 * rhs1) / det
             wz = np.zeros_like(xdot)
-            key, want = xdot, cmd.direction
+            key, want = xdot, float(cmd.direction)
             scale = 1.0
         else:
             r = cmd.radius
@@ -184,7 +184,7 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
     k = np.argmin(np.where(valid, key, np.inf), axis=1)
     any_valid = valid.any(axis=1)
     xd, zd, wz = xk[rows_n, k], zk[rows_n, k], wk[rows_n, k]
-    td = R.rate_times_rw(xd[:, None], 0.0, zd[:, None], wz[:, None]) / Rw
+    td = R.rate_times_rw(xd[:, None], np.zeros((1, 1)), zd[:, None], wz[:, None]) / Rw
     over = any_valid & (np.abs(td).max(axis=1) > cap * (1 + CAP_TOL))
     if over.any():  # rule 2: look at the other candidates of those samples only
         i = np.flatnonzero(over)
@@ -213,9 +213,9 @@ def _rates_block(geom: RoverGeometry, s: RoverState, eta: np.ndarray, cmd: Drive
         k[scaled] = np.argmax(np.abs(td[scaled]), axis=1)
 
     overflow = ~np.isfinite(td).all(axis=1)
-    fallback = ~ok_in.all(axis=1) | ~any_valid | overflow
+    fallback = np.asarray(~ok_in.all(axis=1) | ~any_valid | overflow)
     # bad inputs flag their own wheels; with good inputs but no usable candidate, all six failed
-    failed = ~ok_in | eta_bad | ((~any_valid | overflow) & ok_in.all(axis=1))[:, None]
+    failed = ~ok_in | eta_bad | np.asarray((~any_valid | overflow) & ok_in.all(axis=1))[:, None]
     if fallback.any():  # rule 4
         td[fallback] = planar.theta_dot
         xd[fallback] = planar.xdot
