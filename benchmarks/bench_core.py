@@ -7,8 +7,9 @@ Run on demand: ``python benchmarks/bench_core.py [--n 1000000] [--rounds 7] [--n
   touched once before timing, as the C yardstick times itself). When the C yardstick
   ``../shared/anchors/cref`` (relative to the repository root) is present, its ``libtrctl.so`` (built by
   its ``cref.py`` into a temporary folder, loaded through ctypes) runs on the very same samples in the
-  same process; the three are timed in alternation, ``--rounds`` times, and the medians and the ratio
-  trctl / C are printed (> 1: trctl is faster). The yardstick does less per sample (no input screening,
+  same process; the three are timed in alternation, ``--rounds`` times, and the medians (wall time,
+  and this process's CPU time, which a busy machine disturbs less) and the ratio trctl / C are printed
+  (> 1: trctl is faster). The yardstick does less per sample (no input screening,
   no eta output, no above-cap candidate search, uniform scaling only), so equal throughput means trctl
   runs the same arithmetic faster. The largest rate difference to C is printed over the samples where
   neither scales nor fails (a check that both computed the same thing).
@@ -123,10 +124,12 @@ def empty_outputs(n: int) -> tuple[ContactAngles, WheelRates]:
     return ca, w
 
 
-def timed(f) -> float:
-    t = time.perf_counter()
+def timed(f) -> tuple[float, float]:
+    """Wall time and this process's CPU time of one call (on a shared machine the CPU time varies
+    less: time spent waiting for a core is not in it)."""
+    t, c = time.perf_counter(), time.process_time()
     f()
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib) -> None:
@@ -143,7 +146,7 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
 
     ref = public()
     into()
-    runs: dict[str, list[float]] = {"public": [], "out=": []}
+    runs: dict[str, list[tuple[float, float]]] = {"public": [], "out=": []}
     c_args = None
     if lib is not None:
         params = {k: getattr(g, k) for k in _C_GEOM}
@@ -162,15 +165,18 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
     for r in range(rounds):
         for name in names[r % len(names) :] + names[: r % len(names)]:  # rotate who goes first
             runs[name].append(timed(fns[name]))
-    med = {k: float(np.median(v)) for k, v in runs.items()}
-    line = f"[{label}] {n} samples, median of {rounds}: "
-    line += ", ".join(f"{k} {n / v / 1e6:.2f} M/s ({v * 1e3:.0f} ms)" for k, v in med.items())
-    print(line)
-    if "C" in med:
+    for col, what in ((0, "wall"), (1, "CPU")):
+        med = {k: float(np.median([t[col] for t in v])) for k, v in runs.items()}
+        line = f"[{label}] {n} samples, median {what} time of {rounds}: "
+        line += ", ".join(f"{k} {n / v / 1e6:.2f} M/s ({v * 1e3:.0f} ms)" for k, v in med.items())
+        if "C" in med:
+            line += (
+                f"; ratio trctl / C: public {med['C'] / med['public']:.2f}, out= {med['C'] / med['out=']:.2f}"
+            )
+        print(line)
+    if c_args is not None:
         print(
-            f"[{label}]   ratio trctl / C: public {med['C'] / med['public']:.2f},"
-            f" out= {med['C'] / med['out=']:.2f}"
-            f"; max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} comparable samples"
+            f"[{label}] max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} samples (neither scales)"
         )
 
 
