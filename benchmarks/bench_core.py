@@ -175,9 +175,7 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
             )
         print(line)
     if c_args is not None:
-        print(
-            f"[{label}] max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} samples (neither scales)"
-        )
+        print(f"[{label}] max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} samples (neither scales)")
 
 
 def one_sample(g: RoverGeometry, lib, calls: int) -> None:
@@ -227,36 +225,38 @@ def one_sample(g: RoverGeometry, lib, calls: int) -> None:
 
 COLD = """
 import time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 import numpy as np
 import trctl
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, wheel_rates
 from trctl.core.sample import SampleSolver
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 g = RoverGeometry.preset("curiosity")
 cmd = DriveCommand(5.0, 1)
 z = np.zeros(6)
 r = SampleSolver(g).solve(cmd, [0.0, 0.01, 0.0], 0.02, 0.0, [0.01, -0.01], [0.0, 0.0], z, z)
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 s = RoverState(beta=0.02)
 w = wheel_rates(g, s, contact_angles(g, s, cmd).eta, cmd)
-t3 = time.perf_counter()
+t3, c3 = time.perf_counter(), time.process_time()
 assert np.isfinite(r.theta_dot).all() and np.isfinite(w.theta_dot).all()
-print(t1 - t0, t2 - t0, t3 - t0)
+print(t1 - t0, t2 - t0, t3 - t0, c1 - c0, c2 - c0, c3 - c0)
 """
 
 
 def cold_start() -> None:
+    """Fresh interpreters with their own numba cache folder: empty on the first run, warm after."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("first run (empty numba cache)", "warm numba cache", "warm numba cache"):
             out = subprocess.run(
                 [sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True
             )
-            imp, solve, bat = (float(x) for x in out.stdout.split())
+            imp, solve, bat, cimp, csolve, cbat = (float(x) for x in out.stdout.split())
             print(
-                f"[cold start] {label}: import trctl {imp:.2f} s; first SampleSolver sample at {solve:.2f} s;"
-                f" first batch sample at {bat:.2f} s (warm target < 1 s)"
+                f"[cold start] {label}: import trctl {imp:.2f} s, first SampleSolver sample at {solve:.2f} s,"
+                f" first batch sample at {bat:.2f} s wall (CPU {cimp:.2f} / {csolve:.2f} / {cbat:.2f} s);"
+                " warm target < 1 s"
             )
 
 
