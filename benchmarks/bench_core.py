@@ -7,12 +7,13 @@ Run on demand: ``python benchmarks/bench_core.py [--n 1000000] [--rounds 7] [--n
   touched once before timing, as the C yardstick times itself). When the C yardstick
   ``../shared/anchors/cref`` (relative to the repository root) is present, its ``libtrctl.so`` (built by
   its ``cref.py`` into a temporary folder, loaded through ctypes) runs on the very same samples in the
-  same process; the three are timed in alternation, ``--rounds`` times, and the medians (wall time,
+  same process; they are timed in alternation, ``--rounds`` times, and the medians (wall time,
   and this process's CPU time, which a busy machine disturbs less) and the ratio trctl / C are printed
-  (> 1: trctl is faster). The yardstick does less per sample (no input screening,
-  no eta output, no above-cap candidate search, uniform scaling only), so equal throughput means trctl
-  runs the same arithmetic faster. The largest rate difference to C is printed over the samples where
-  neither scales nor fails (a check that both computed the same thing).
+  (> 1: trctl is faster); the yardstick's fastest build (``libtrctl_poly_w512.so``: inline polynomial
+  sin/cos, 512-bit vectors) runs beside them for scale ("C fast"). The yardstick does less per sample
+  (no input screening, no eta output, no above-cap candidate search, uniform scaling only), so equal
+  throughput means trctl does more work per second. The largest rate difference to C is printed over
+  the samples where neither scales nor fails (a check that both computed the same thing).
 - **One sample**: ``SampleSolver.solve`` (the controller's core call) median and p99 over many calls,
   and the yardstick's one-sample call through ctypes.
 - **Cold start**: ``import trctl`` to the first computed sample (``SampleSolver`` and the batch API at
@@ -77,15 +78,15 @@ def make_state(g: RoverGeometry, n: int, psi: np.ndarray, seed: int = 0) -> Rove
     )
 
 
-def load_cref():
-    """The yardstick's ctypes binding, or None where ../shared is absent."""
+def load_cref(name: str = "libtrctl.so"):
+    """The yardstick's ctypes binding (``name``: one of its builds), or None where ../shared is absent."""
     if not (CREF / "cref.py").exists():
         return None
     sys.path.insert(0, str(CREF.resolve()))
     try:
         import cref  # type: ignore[import-not-found]
 
-        return cref.CRef()
+        return cref.CRef(name)
     except Exception as e:  # noqa: BLE001 - a missing compiler must not stop the benchmark
         print(f"C yardstick not loaded: {e}")
         return None
@@ -132,7 +133,7 @@ def timed(f) -> tuple[float, float]:
     return time.perf_counter() - t, time.process_time() - c
 
 
-def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib) -> None:
+def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib, fast) -> None:
     s = make_state(g, n, planar_rates(g, cmd).psi)
     ca_out, w_out = empty_outputs(n)
 
@@ -161,6 +162,13 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
     fns = {"public": public, "out=": into}
     if c_args is not None:
         fns["C"] = lambda: lib.lib.trctl_batch(*c_args)
+    if fast is not None:  # the yardstick's fastest build, for scale
+        f_args, f_keep, _ = fast._args(
+            params, c_inputs(g, s), cmd.radius, cmd.direction, cmd.cap(g.theta_dot_max)
+        )
+        fast.lib.trctl_batch(*f_args)
+        runs["C fast"] = []
+        fns["C fast"] = lambda: fast.lib.trctl_batch(*f_args)
     names = list(fns)
     for r in range(rounds):
         for name in names[r % len(names) :] + names[: r % len(names)]:  # rotate who goes first
@@ -173,6 +181,8 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
             line += (
                 f"; ratio trctl / C: public {med['C'] / med['public']:.2f}, out= {med['C'] / med['out=']:.2f}"
             )
+        if "C fast" in med:
+            line += f"; out= / C fast {med['C fast'] / med['out=']:.2f}"
         print(line)
     if c_args is not None:
         print(f"[{label}] max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} samples (neither scales)")
@@ -271,9 +281,12 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     lib = load_cref()
     print(f"C yardstick: {lib.info}" if lib is not None else f"C yardstick: not found at {CREF}")
+    fast = load_cref("libtrctl_poly_w512.so") if lib is not None else None
+    if fast is not None:
+        print(f"C fast build (for scale): {fast.info}")
     g = RoverGeometry.preset(args.rover)
     for label, cmd in (("straight", DriveCommand(math.inf, 1)), ("arc r=5 m", DriveCommand(5.0, 1))):
-        batch(g, label, cmd, args.n, args.rounds, lib)
+        batch(g, label, cmd, args.n, args.rounds, lib, fast)
     one_sample(g, lib, args.calls)
     if not args.no_cold:
         cold_start()
