@@ -144,7 +144,8 @@ _P, _Q, _S, _QQ, _X, _Z, _W, _KEY, _VAL = 36, 42, 48, 54, 60, 66, 72, 78, 84  # 
 _BK, _BX, _BZ, _BW, _BI = 90, 91, 92, 93, 94  # the chosen candidate: |key|, xdot, zdot, omega_z, index
 _TD = 95  # step (2) rates at the chosen candidate (6)
 _ZERO = 101  # zeros
-_ROWS = 102
+_FAST = 102  # the chosen candidate is valid, every input too, and every rate within the cap
+_ROWS = 103
 
 
 @_inline
@@ -448,8 +449,9 @@ def _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma):
             uu = P if straight else P * radius + Sv
             vv = a1 if straight else a1 * radius + a3
             det = uu * a2 - Q * vv
-            kk = (rhs1 * a2 - Q * rhs2) / det
-            z = (uu * rhs2 - vv * rhs1) / det
+            inv = 1.0 / det  # one division for both unknowns
+            kk = (rhs1 * a2 - Q * rhs2) * inv
+            z = (uu * rhs2 - vv * rhs1) * inv
             ok = (abs(det) > sing) & (kk * want > 0.0) & _finite(kk) & _finite(z) & (sig != 0.0)
             S[oP + v] = P
             S[oQ + v] = Q
@@ -463,9 +465,9 @@ def _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma):
 
 
 @_jit
-def _choose(S, m, Rw):
-    """The paper's choice, the slowest valid candidate (first on ties, like np.argmin), and step (2)
-    at it."""
+def _choose(S, m, Rw, cap):
+    """The paper's choice, the slowest valid candidate (first on ties, like np.argmin), step (2) at it,
+    and whether that needs none of rules 2-4 (``_FAST``)."""
     T = TILE
     for u in range(m):
         S[_BK * T + u] = np.inf
@@ -490,6 +492,14 @@ def _choose(S, m, Rw):
                 + S[(_S + j) * T + u] * S[_BW * T + u]
                 + S[(_QQ + j) * T + u]
             ) / Rw
+    lim_cap = cap * (1.0 + CAP_TOL)
+    for u in range(m):
+        S[_FAST * T + u] = 1.0 if S[_BI * T + u] >= 0.0 else 0.0
+    for j in range(6):
+        for u in range(m):
+            ok = (S[_FAST * T + u] != 0.0) & (S[(_OK + j) * T + u] != 0.0)
+            ok = ok & (abs(S[(_TD + j) * T + u]) <= lim_cap)  # False for NaN
+            S[_FAST * T + u] = 1.0 if ok else 0.0
 
 
 @_inline
@@ -614,13 +624,9 @@ def _planar_index(planar_td):
 def _rates_out(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
     """Column u's result: the chosen candidate where it is within the cap, else ``_rules``; clipped."""
     T = TILE
-    lim_cap = cap * (1.0 + CAP_TOL)
-    fast = S[_BI * T + u] >= 0.0
     for j in range(6):
-        t = S[(_TD + j) * T + u]
-        fast = fast & (S[(_OK + j) * T + u] != 0.0) & (abs(t) <= lim_cap)  # False for NaN
-        td[j] = t
-    if fast:
+        td[j] = S[(_TD + j) * T + u]
+    if S[_FAST * T + u] != 0.0:
         res = (S[_BX * T + u], S[_BZ * T + u], S[_BW * T + u], int(S[_BI * T + u]), False, False, False)
     else:
         res = _rules(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td)
@@ -677,7 +683,7 @@ def rates_batch(
         _rates_screen(S, m)
         _trig(S, m)
         _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma)
-        _choose(S, m, Rw)
+        _choose(S, m, Rw, cap)
         for u in range(m):
             i = np.uint64(i0 + u)
             xd, zd, wz, k, all_failed, fb, sc = _rates_out(
@@ -797,7 +803,7 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
         want = direction if straight else direction * (1.0 if radius > 0 else -1.0)
         sing = SINGULAR * (1.0 if straight else max(1.0, abs(radius)))
         _rates_wheels(S, 1, L, lim, Rw, cap, straight, radius, want, sing, sigma)
-        _choose(S, 1, Rw)
+        _choose(S, 1, Rw, cap)
         xd, zd, wz, k, all_failed, fb, sc = _rates_out(
             S, 0, Rw, cap, planar_td, pxd, pwz, _planar_index(planar_td), td
         )
