@@ -259,21 +259,24 @@ def _local(specs: list[RunSpec], workers: int) -> Iterator[tuple[RunSpec, dict[s
     import multiprocessing as mp
 
     # spawn: fresh interpreters, nothing inherited from the driver (threads, MuJoCo state)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-        pending: dict[Future[dict[str, Any]], RunSpec] = {ex.submit(execute_run, s): s for s in specs}
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    s = pending.pop(f)
-                    try:
-                        yield s, f.result()
-                    except Exception as e:  # the worker process died (a crash, not a failing run)
-                        yield s, {"run_id": s.run_id, "status": "failed", "wall_s": None,
-                                  "error": f"worker died: {_error_line(e)}"}  # fmt: skip
-        finally:
-            for f in pending:
-                f.cancel()
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    pending: dict[Future[dict[str, Any]], RunSpec] = {ex.submit(execute_run, s): s for s in specs}
+    finished = False
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                s = pending.pop(f)
+                try:
+                    out = f.result()
+                except Exception as e:  # the worker process died (a crash, not a failing run)
+                    out = {"run_id": s.run_id, "status": "failed", "wall_s": None,
+                           "error": f"worker died: {_error_line(e)}"}  # fmt: skip
+                yield s, out
+        finished = True
+    finally:
+        # interrupted (Ctrl-C, an error in the driver): drop the queue, do not wait for runs in flight
+        ex.shutdown(wait=finished, cancel_futures=True)
 
 
 def _ray(
