@@ -310,11 +310,10 @@ class _Checker:
                         f"{where}rover: {rover!r} is neither a preset {sorted(PRESETS)} nor a file"
                     )
                 try:
-                    data = tomllib.loads(path.read_text())
-                    g = RoverGeometry.from_dict(data, source=str(path))
-                except (ValueError, tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-                    raise SpecError(f"{where}rover: {e}") from None
-                self.geoms[rover] = (g, data)
+                    g = RoverGeometry.load(path)
+                except (ValueError, UnicodeDecodeError) as e:
+                    raise SpecError(f"{where}rover: {_first_line(e)}") from None
+                self.geoms[rover] = (g, g.to_dict())  # shipped to the workers, hashed into the id
         return self.geoms[rover]
 
     def normalise(self, params: dict[str, Any], where: str) -> tuple[dict[str, Any], dict[str, Any] | None]:
