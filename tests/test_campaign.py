@@ -119,6 +119,7 @@ def test_run_id_includes_the_version(monkeypatch):
         ({"base": {"rover": "no-such-rover"}}, "rover"),
         ({"base": {"plan": {"source": "mixed", "steps": 0}}}, "plan.steps"),
         ({"base": {"plan": {"source": "file", "file": "x.toml"}}}, "plan.file"),
+        ({"base": {"plan": {"source": "file", "file": "x.toml", "seed": 1}}}, "plan.seed"),
         ({"grid": {"trctl": True}}, "grid.trctl"),
         ({"grid": {"run": {"stop": 2.5}}}, "grid.run"),
         ({"campaign": {"repetitions": 0}}, "campaign.repetitions"),
@@ -166,12 +167,37 @@ def test_mixed_plan_is_seeded_and_mixes_primitives():
     from trctl.sim.drive import Arc, TurnInPlace
 
     p = {"plan.source": "mixed", "plan.steps": 40, "plan.seed": 3}
-    a, b = mixed_plan(p, None), mixed_plan(p, None)
+    a, b = mixed_plan(p), mixed_plan(p)
     assert a == b and len(a) == 40
     assert any(isinstance(x, TurnInPlace) for x in a)
     assert any(isinstance(x, Arc) and x.length < 0 for x in a)
     assert any(isinstance(x, Arc) and x.delta_heading == 0 for x in a)
-    assert mixed_plan({**p, "plan.seed": 4}, None) != a
+    assert mixed_plan({**p, "plan.seed": 4}) != a
+
+
+def test_drive_sequence_files_as_plans(tmp_path):
+    from trctl.analysis.campaign.spec import plan_of
+    from trctl.sim.drive import Arc, TurnInPlace
+
+    seq = tmp_path / "seq.toml"
+    seq.write_text(
+        '[sequence]\nname = "s"\n[[step]]\nkind = "arc"\nlength = 0.4\n'
+        '[[step]]\nkind = "turn"\ndelta_heading_deg = 20.0\n'
+    )
+    data = {"base": {"scenario": "flat-straight", "plan": {"source": "file"}},
+            "grid": {"plan": {"file": ["seq.toml", "straight-2m"]}}}  # fmt: skip
+    _, runs = expand(data, base_dir=tmp_path)
+    assert runs[0].plan_data is not None and runs[1].plan_data is not None
+    prims = [x for x in plan_of(runs[0].params, None, runs[0].plan_data) if isinstance(x, (Arc, TurnInPlace))]
+    assert [type(x) for x in prims] == [Arc, TurnInPlace] and prims[0].length == 0.4
+    # the id follows the file's contents, not its name
+    seq.write_text(seq.read_text().replace("0.4", "0.5"))
+    _, again = expand(data, base_dir=tmp_path)
+    assert again[0].run_id != runs[0].run_id and again[1].run_id == runs[1].run_id
+    res = run_campaign(again[:1], tmp_path / "out", workers=1, progress=False)
+    assert res.ok == 1
+    (rec,) = read_index(tmp_path / "out")
+    assert rec["metrics"]["steps"] == 2 and 0.4 < rec["metrics"]["distance_m"] < 0.6
 
 
 # --------------------------------------------------------------------------------- the course

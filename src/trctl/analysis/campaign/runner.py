@@ -116,7 +116,7 @@ def _run_once(spec: RunSpec) -> tuple[Any, Any, Any]:
     sc = get(str(p["scenario"]))
     if "terrain.name" in p:
         sc = replace(sc, terrain=terrain_args(p))
-    plan = plan_of(p, g)
+    plan = plan_of(p, g, spec.plan_data)
     if plan is not None:
         sc = replace(sc, plan=lambda geom: list(plan))
     cp = controller_params(p)

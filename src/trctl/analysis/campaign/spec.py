@@ -80,27 +80,31 @@ class SpecError(ValueError):
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One normalised run: ``params`` (flat dotted names, JSON scalars or lists), its ``run_id``, and
-    ``rover_geometry`` (the geometry file's contents as a dict, or ``None`` for a preset)."""
+    """One normalised run: ``params`` (flat dotted names, JSON scalars or lists), its ``run_id``,
+    ``rover_geometry`` (the geometry file's contents as a dict, or ``None`` for a preset) and
+    ``plan_data`` (what its plan source read at expansion, e.g. a sequence file's tables, or ``None``):
+    the driver reads the files, the workers get their contents."""
 
     run_id: str
     params: dict[str, Any]
     rover_geometry: dict[str, Any] | None = None
+    plan_data: dict[str, Any] | None = None
 
 
 # ------------------------------------------------------------------------------------------ plans
 @dataclass(frozen=True)
 class PlanSource:
-    """A way to give a run its drive plan (``plan.KIND`` parameters): ``check(params, where)`` raises
-    ``SpecError`` for bad parameters; ``build(params, geom)`` returns the primitives
-    (``trctl.sim.drive``)."""
+    """A way to give a run its drive plan (``plan.*`` parameters ``keys``): ``check(params, where,
+    base_dir)`` raises ``SpecError`` for bad parameters and returns the data the run needs (hashed into
+    its id and shipped to the worker; ``None``: nothing beyond the parameters); ``build(params, data,
+    geom)`` returns the primitives (``trctl.sim.drive``)."""
 
     keys: tuple[str, ...]
-    check: Callable[[Mapping[str, Any], str], None]
-    build: Callable[[Mapping[str, Any], Any], list[Any]]
+    check: Callable[[Mapping[str, Any], str, Path], dict[str, Any] | None]
+    build: Callable[[Mapping[str, Any], dict[str, Any] | None, Any], list[Any]]
 
 
-def _mixed_check(p: Mapping[str, Any], where: str) -> None:
+def _mixed_check(p: Mapping[str, Any], where: str, base_dir: Path) -> None:
     steps = p.get("plan.steps", 5)
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 1000:
         raise SpecError(f"{where}plan.steps: an integer in [1, 1000], got {steps!r}")
@@ -112,7 +116,7 @@ def _mixed_check(p: Mapping[str, Any], where: str) -> None:
         raise SpecError(f"{where}plan.step_length: [min, max] m with 0 < min <= max <= 20, got {[lo, hi]}")
 
 
-def mixed_plan(p: Mapping[str, Any], geom: Any) -> list[Any]:
+def mixed_plan(p: Mapping[str, Any], data: dict[str, Any] | None = None, geom: Any = None) -> list[Any]:
     """A seeded sequence of ``plan.steps`` drive steps mixing straight arcs (30 %), turning arcs (35 %,
     +/- 5-30 deg), backward arcs (15 %) and turns in place (20 %, +/- 15-90 deg); arc lengths uniform
     in ``plan.step_length`` (0.5, 1.5) m, backward ones half that. A synthetic mission's drive."""
@@ -138,27 +142,51 @@ def mixed_plan(p: Mapping[str, Any], geom: Any) -> list[Any]:
     return out
 
 
-def _file_check(p: Mapping[str, Any], where: str) -> None:
-    raise SpecError(
-        f"{where}plan.file: drive-sequence files are not supported yet; register a loader in "
-        "trctl.analysis.campaign.spec.PLAN_SOURCES"
-    )
+def _file_check(p: Mapping[str, Any], where: str, base_dir: Path) -> dict[str, Any]:
+    from ...control.sequence import DriveSequence, SequenceError, packaged, packaged_names
+
+    f = p.get("plan.file")
+    if not isinstance(f, str) or not f:
+        raise SpecError(f"{where}plan.file: a drive-sequence file or a packaged sequence name, got {f!r}")
+    path = Path(f) if Path(f).is_absolute() else base_dir / f
+    try:
+        if path.is_file():
+            seq = DriveSequence.load(path)
+        elif f in packaged_names():
+            seq = packaged(f)
+        else:
+            raise SpecError(f"{where}plan.file: {f!r} is neither a file nor a packaged sequence "
+                            f"{packaged_names()}")  # fmt: skip
+    except SequenceError as e:
+        raise SpecError(f"{where}plan.file: {_first_line(e)}") from None
+    return seq.to_dict()
 
 
-#: ``plan.source`` -> how it builds a plan. The extension point for drive-sequence files: a loader
-#: registered under "file" (keys ``plan.file`` ...) makes them campaign parameters.
+def sequence_plan(p: Mapping[str, Any], data: dict[str, Any] | None, geom: Any = None) -> list[Any]:
+    """The primitives of a drive-sequence file (``trctl.control.sequence``, read at expansion):
+    ``trctl.sim.sequences.primitives``. The run's ``trctl`` / ``wheelie`` false keep TRCTL /
+    suppression off for the whole drive (the baseline); true lets the file's own mode commands act."""
+    from ...control.sequence import DriveSequence
+    from ...sim.sequences import primitives
+
+    return primitives(DriveSequence.from_dict(dict(data or {}), source=str(p.get("plan.file"))))
+
+
+#: ``plan.source`` -> how it builds a run's drive plan: "mixed" (``mixed_plan``) and "file" (a drive-
+#: sequence file, ``plan.file``: a path relative to the spec, or a packaged sequence's name). The
+#: extension point for other plan generators.
 PLAN_SOURCES: dict[str, PlanSource] = {
     "mixed": PlanSource(
         ("plan.source", "plan.steps", "plan.seed", "plan.step_length"), _mixed_check, mixed_plan
     ),
-    "file": PlanSource(("plan.source", "plan.file"), _file_check, lambda p, g: []),
+    "file": PlanSource(("plan.source", "plan.file"), _file_check, sequence_plan),
 }
 
 
-def plan_of(params: Mapping[str, Any], geom: Any) -> list[Any] | None:
+def plan_of(params: Mapping[str, Any], geom: Any, data: dict[str, Any] | None = None) -> list[Any] | None:
     """The drive plan a run's ``plan.*`` parameters give, or ``None`` (the scenario's own)."""
     src = params.get("plan.source")
-    return None if src is None else PLAN_SOURCES[str(src)].build(params, geom)
+    return None if src is None else PLAN_SOURCES[str(src)].build(params, data, geom)
 
 
 # ---------------------------------------------------------------------------------------- parsing
@@ -266,22 +294,28 @@ def expand(data: Mapping[str, Any], base_dir: Path = Path(".")) -> tuple[dict[st
             params = {**DEFAULTS, **base, **var, **dict(zip(names, point, strict=True))}
             params.update(zip(znames, zpoint, strict=True))
             where = f"variants[{vi}] " if len(variants) > 1 else ""
-            norm, geom_data = checker.normalise(params, where)
-            rid = run_id(norm, geom_data)
+            norm, geom_data, plan_data = checker.normalise(params, where)
+            rid = run_id(norm, geom_data, plan_data)
             if rid in seen:
                 raise SpecError(f"{where}run {len(runs)} repeats run {seen[rid]} exactly (same parameters)")
             seen[rid] = len(runs)
-            runs.append(RunSpec(rid, norm, geom_data))
+            runs.append(RunSpec(rid, norm, geom_data, plan_data))
     return camp, runs
 
 
-def run_id(params: Mapping[str, Any], rover_geometry: Mapping[str, Any] | None = None) -> str:
-    """The run's id: a hash of its normalised parameters, the rover geometry file's contents (if any)
-    and the trctl version (a new version does not reuse old results)."""
+def run_id(
+    params: Mapping[str, Any],
+    rover_geometry: Mapping[str, Any] | None = None,
+    plan_data: Mapping[str, Any] | None = None,
+) -> str:
+    """The run's id: a hash of its normalised parameters, the rover geometry file's and the plan
+    source's contents (if any) and the trctl version (a new version does not reuse old results)."""
     from ... import __version__
 
-    blob = json.dumps({"params": params, "geometry": rover_geometry, "trctl": __version__},
-                      sort_keys=True, allow_nan=False, separators=(",", ":"))  # fmt: skip
+    material: dict[str, Any] = {"params": params, "geometry": rover_geometry, "trctl": __version__}
+    if plan_data is not None:
+        material["plan"] = plan_data
+    blob = json.dumps(material, sort_keys=True, allow_nan=False, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -294,6 +328,7 @@ class _Checker:
         self.terrains: set[str] = set()
         self.plants: set[str] = set()
         self.controllers: set[str] = set()
+        self.plans: dict[str, dict[str, Any] | None] = {}
 
     def geometry(self, rover: Any, where: str) -> tuple[Any, dict[str, Any] | None]:
         from ...core.geometry import PRESETS, RoverGeometry
@@ -316,7 +351,9 @@ class _Checker:
                 self.geoms[rover] = (g, g.to_dict())  # shipped to the workers, hashed into the id
         return self.geoms[rover]
 
-    def normalise(self, params: dict[str, Any], where: str) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    def normalise(
+        self, params: dict[str, Any], where: str
+    ) -> tuple[dict[str, Any], dict[str, Any] | None, dict[str, Any] | None]:
         from ...sim.scenarios import scenario_names
 
         p = dict(params)
@@ -336,8 +373,8 @@ class _Checker:
         self._plant(p, where)
         self._controller(p, where)
         self._terrain(p, geom, where)
-        self._plan(p, where)
-        return dict(sorted(p.items())), geom_data
+        plan_data = self._plan(p, where)
+        return dict(sorted(p.items())), geom_data, plan_data
 
     def _plant(self, p: dict[str, Any], where: str) -> None:
         from ...sim.mujoco.plant import PlantConfig
@@ -397,17 +434,20 @@ class _Checker:
             raise SpecError(f"{where}terrain: {_first_line(e)}") from None
         self.terrains.add(key)
 
-    def _plan(self, p: dict[str, Any], where: str) -> None:
+    def _plan(self, p: dict[str, Any], where: str) -> dict[str, Any] | None:
         keys = sorted(k for k in p if k.startswith("plan."))
         if not keys:
-            return
+            return None
         src = p.get("plan.source")
         if src not in PLAN_SOURCES:
             raise SpecError(f"{where}plan.source: one of {sorted(PLAN_SOURCES)}, got {src!r}")
         extra = sorted(set(keys) - set(PLAN_SOURCES[src].keys))
         if extra:
             raise SpecError(f"{where}{extra[0]}: not a parameter of plan.source {src!r}")
-        PLAN_SOURCES[src].check(p, where)
+        key = json.dumps({k: p[k] for k in keys}, sort_keys=True)
+        if key not in self.plans:
+            self.plans[key] = PLAN_SOURCES[src].check(p, where, self.base_dir)
+        return self.plans[key]
 
 
 def _coerce(key: str, v: Any, default: Any, where: str) -> Any:
