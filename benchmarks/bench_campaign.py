@@ -11,8 +11,10 @@ TRCTL on), the run the Fig. 12 study repeats. Measured in the same process, one 
 
 It prints runs/minute of each, the 2-worker speed-up (target >= 1.6x on the 2-core project machine;
 two CPU-bound processes there measure about 1.75x) and the campaign's overhead per run against the
-baseline ((campaign 1 worker - baseline) / runs, as a fraction of a baseline run; target <= 5 %), and
-checks the three give the same metrics. The load average is printed: on a shared machine other jobs
+baseline ((campaign 1 worker - baseline) / runs, as a fraction of a baseline run; target <= 5 %), split
+into the part spent in the worker around the run (metrics, telemetry encoding; from the records'
+``wall_s``) and the rest (the worker's start and imports, transfer, files, index), and checks the three
+give the same metrics. The load average is printed: on a shared machine other jobs
 take cores from the 2-worker case first.
 """
 
@@ -58,14 +60,17 @@ def main() -> None:
         t_base += time.perf_counter() - t0
         base_metrics[r.run_id] = run_metrics(res, g.R_w)
 
-    walls = {}
+    walls: dict[int, float] = {}
+    in_worker: dict[int, float] = {}
     metrics = {}
     for w in (1, 2):
         with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:
             t0 = time.perf_counter()
             run_campaign(runs, Path(d), workers=w, progress=False)
             walls[w] = time.perf_counter() - t0
-            metrics[w] = {x["run_id"]: x["metrics"] for x in read_index(d)}
+            recs = read_index(d)
+            metrics[w] = {x["run_id"]: x["metrics"] for x in recs}
+            in_worker[w] = sum(float(x["wall_s"]) for x in recs)
     n = len(runs)
     print(f"in-process run_scenario  {t_base:7.2f} s  {60 * n / t_base:6.1f} runs/min  (baseline)")
     for w in (1, 2):
@@ -75,6 +80,9 @@ def main() -> None:
     print(f"2 workers / 1 worker: {speedup:.2f}x (target >= 1.6x)  {'PASS' if speedup >= 1.6 else 'MISS'}")
     print(f"campaign overhead per run: {1e3 * (walls[1] - t_base) / n:.0f} ms = {100 * over:.1f} % of a run "
           f"(target <= 5 %)  {'PASS' if over <= 0.05 else 'MISS'}")  # fmt: skip
+    print(f"  of which in the worker per run (run + metrics + telemetry encoding): "
+          f"{1e3 * (in_worker[1] - t_base) / n:.0f} ms; outside (worker start, transfer, files, index): "
+          f"{1e3 * (walls[1] - in_worker[1]) / n:.0f} ms")  # fmt: skip
     same = metrics[1] == metrics[2] == base_metrics
     print(f"metrics identical in-process, 1 and 2 workers: {same}")
     print(f"load average after {os.getloadavg()[0]:.2f}")
