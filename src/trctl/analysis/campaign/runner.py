@@ -429,16 +429,7 @@ def _record(spec: RunSpec, out: Mapping[str, Any], d: Path, version: str) -> dic
 
 
 def strict_json(obj: Any) -> str:
-    return json.dumps(_clean(obj), allow_nan=False, indent=1)
+    """``obj`` as strict, indented JSON (``trctl.io.strict_json``: non-finite numbers are ``null``)."""
+    from ...io.strict_json import dumps
 
-
-def _clean(o: Any) -> Any:
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.generic):
-        return _clean(o.item())
-    return o
+    return dumps(obj, indent=1)
