@@ -304,6 +304,28 @@ def test_resume_after_kill_loses_and_duplicates_nothing(tmp_path):
         assert pq.read_table(out / r["file"]).num_rows > 0
 
 
+def test_ctrl_c_keeps_finished_runs_and_says_how_to_resume(tmp_path):
+    spec = _spec(tmp_path, SHORT.replace("length_scale = 0.1", "length_scale = 0.6").replace(
+        "run = [0, 1]", "run = {start = 0, stop = 6}"))  # fmt: skip
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(trctl.__file__).parents[1])}
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "campaign", str(spec), "--out",
+           str(out), "--workers", "2", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    t0 = time.monotonic()
+    while not list((out / "runs").glob("*.json")) and proc.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)
+    text, _ = proc.communicate(timeout=120)
+    done = len(list((out / "runs").glob("*.json")))
+    assert proc.returncode == 130 and "run the same command again to resume" in text
+    assert "Traceback" not in text and 1 <= done < 12
+    _, runs = load_spec(spec)
+    res = run_campaign(runs, out, workers=2, progress=False)
+    assert (res.skipped, res.ok, res.failed) == (done, 12 - done, 0)
+
+
 def test_same_ids_same_metrics_with_1_and_2_workers_and_ray(tmp_path):
     _, runs = load_spec(_spec(tmp_path, SHORT))
     run_campaign(runs, tmp_path / "w1", workers=1, progress=False)

@@ -275,8 +275,19 @@ def _local(specs: list[RunSpec], workers: int) -> Iterator[tuple[RunSpec, dict[s
                 yield s, out
         finished = True
     finally:
-        # interrupted (Ctrl-C, an error in the driver): drop the queue, do not wait for runs in flight
+        if not finished:  # interrupted (Ctrl-C, an error in the driver): the runs in flight are lost
+            _terminate(ex)
         ex.shutdown(wait=finished, cancel_futures=True)
+
+
+def _terminate(ex: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now: the runs already handed to them would otherwise finish first."""
+    term = getattr(ex, "terminate_workers", None)  # Python >= 3.14
+    if term is not None:
+        term()
+        return
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 def _ray(
