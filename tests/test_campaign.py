@@ -119,6 +119,7 @@ def test_run_id_includes_the_version(monkeypatch):
         ({"base": {"rover": "no-such-rover"}}, "rover"),
         ({"base": {"plan": {"source": "mixed", "steps": 0}}}, "plan.steps"),
         ({"base": {"plan": {"source": "file", "file": "x.toml"}}}, "plan.file"),
+        ({"base": {"plan": {"source": "file", "file": "x.toml", "seed": 1}}}, "plan.seed"),
         ({"grid": {"trctl": True}}, "grid.trctl"),
         ({"grid": {"run": {"stop": 2.5}}}, "grid.run"),
         ({"campaign": {"repetitions": 0}}, "campaign.repetitions"),
@@ -166,12 +167,37 @@ def test_mixed_plan_is_seeded_and_mixes_primitives():
     from trctl.sim.drive import Arc, TurnInPlace
 
     p = {"plan.source": "mixed", "plan.steps": 40, "plan.seed": 3}
-    a, b = mixed_plan(p, None), mixed_plan(p, None)
+    a, b = mixed_plan(p), mixed_plan(p)
     assert a == b and len(a) == 40
     assert any(isinstance(x, TurnInPlace) for x in a)
     assert any(isinstance(x, Arc) and x.length < 0 for x in a)
     assert any(isinstance(x, Arc) and x.delta_heading == 0 for x in a)
-    assert mixed_plan({**p, "plan.seed": 4}, None) != a
+    assert mixed_plan({**p, "plan.seed": 4}) != a
+
+
+def test_drive_sequence_files_as_plans(tmp_path):
+    from trctl.analysis.campaign.spec import plan_of
+    from trctl.sim.drive import Arc, TurnInPlace
+
+    seq = tmp_path / "seq.toml"
+    seq.write_text(
+        '[sequence]\nname = "s"\n[[step]]\nkind = "arc"\nlength = 0.4\n'
+        '[[step]]\nkind = "turn"\ndelta_heading_deg = 20.0\n'
+    )
+    data = {"base": {"scenario": "flat-straight", "plan": {"source": "file"}},
+            "grid": {"plan": {"file": ["seq.toml", "straight-2m"]}}}  # fmt: skip
+    _, runs = expand(data, base_dir=tmp_path)
+    assert runs[0].plan_data is not None and runs[1].plan_data is not None
+    prims = [x for x in plan_of(runs[0].params, None, runs[0].plan_data) if isinstance(x, (Arc, TurnInPlace))]
+    assert [type(x) for x in prims] == [Arc, TurnInPlace] and prims[0].length == 0.4
+    # the id follows the file's contents, not its name
+    seq.write_text(seq.read_text().replace("0.4", "0.5"))
+    _, again = expand(data, base_dir=tmp_path)
+    assert again[0].run_id != runs[0].run_id and again[1].run_id == runs[1].run_id
+    res = run_campaign(again[:1], tmp_path / "out", workers=1, progress=False)
+    assert res.ok == 1
+    (rec,) = read_index(tmp_path / "out")
+    assert rec["metrics"]["steps"] == 2 and 0.4 < rec["metrics"]["distance_m"] < 0.6
 
 
 # --------------------------------------------------------------------------------- the course
@@ -276,6 +302,28 @@ def test_resume_after_kill_loses_and_duplicates_nothing(tmp_path):
     assert sorted(idx) == sorted(r.run_id for r in runs)  # each run once
     for r in read_index(out):
         assert pq.read_table(out / r["file"]).num_rows > 0
+
+
+def test_ctrl_c_keeps_finished_runs_and_says_how_to_resume(tmp_path):
+    spec = _spec(tmp_path, SHORT.replace("length_scale = 0.1", "length_scale = 0.6").replace(
+        "run = [0, 1]", "run = {start = 0, stop = 6}"))  # fmt: skip
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(trctl.__file__).parents[1])}
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "campaign", str(spec), "--out",
+           str(out), "--workers", "2", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    t0 = time.monotonic()
+    while not list((out / "runs").glob("*.json")) and proc.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)
+    text, _ = proc.communicate(timeout=120)
+    done = len(list((out / "runs").glob("*.json")))
+    assert proc.returncode == 130 and "run the same command again to resume" in text
+    assert "Traceback" not in text and 1 <= done < 12
+    _, runs = load_spec(spec)
+    res = run_campaign(runs, out, workers=2, progress=False)
+    assert (res.skipped, res.ok, res.failed) == (done, 12 - done, 0)
 
 
 def test_same_ids_same_metrics_with_1_and_2_workers_and_ray(tmp_path):
