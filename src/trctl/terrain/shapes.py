@@ -98,7 +98,7 @@ def parse_bounds(v: Any) -> tuple[float, float, float, float]:
         raise ValueError(f"bounds: expected (xmin, xmax, ymin, ymax), got {v!r}") from None
     if len(b) != 4 or not (b[0] < b[1] and b[2] < b[3]):
         raise ValueError(f"bounds: expected (xmin, xmax, ymin, ymax) with min < max, got {v!r}")
-    return b  # type: ignore[return-value]
+    return b[0], b[1], b[2], b[3]
 
 
 _DEFAULT_BOUNDS = (-3.0, 10.0, -3.0, 3.0)
