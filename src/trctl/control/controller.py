@@ -134,8 +134,9 @@ class ControllerSample:
       ``(t_capture, vx, vy, vz)`` in s and m/s, body axes (conventions §6), or ``None``; used with
       ``velocity_source = "measured"`` (``trctl.control.velocity``);
     - ``wheel_rate`` (6,): measured drive-wheel rates, rad/s (encoders), or ``None``: with them a wheel
-      commanded last cycle at over a tenth of the cap that turns at under half that command (or
-      backwards) is reported stalled (``wheel_stalled_*``, ``f_input_fault``); commands are unchanged.
+      commanded at over a tenth of the cap that turns at under half its command on two cycles running,
+      or under a tenth of it, or backwards, is reported stalled (``wheel_stalled_*``, ``f_input_fault``);
+      commands are unchanged.
     """
 
     time: float
@@ -436,8 +437,8 @@ class Controller:
 
     def _stall_check(self, s: ControllerSample, cy: CycleRecord) -> None:
         """Wheels turning far slower than they were commanded (measured ``wheel_rate`` only): under half
-        of the smaller of the last two commands, on two cycles running, so that a servo still following
-        a changed command is not taken for a stalled wheel."""
+        of the smaller of the last two commands on two cycles running (a servo still following a changed
+        command is not a stalled wheel), or under a tenth of it at once."""
         prev = self._td_prev
         older, self._td_prev2 = self._td_prev2, prev
         if s.wheel_rate is None:
@@ -445,12 +446,14 @@ class Controller:
             return
         w = _fseq(s.wheel_rate, 6)
         lo = 0.1 * self.cap
-        slow = []
+        slow, stalled = [], []
         for i in range(6):
             c = prev[i] if abs(prev[i]) <= abs(older[i]) else older[i]
             # progress along the command; a wheel that tracks keeps it near 1
-            slow.append(c * prev[i] > 0 and abs(c) > lo and _isfinite(w[i]) and w[i] * c < 0.5 * c * c)
-        cy.stalled = st = [slow[i] and self._slow[i] for i in range(6)]
+            p = w[i] * c / (c * c) if c * prev[i] > 0 and abs(c) > lo and _isfinite(w[i]) else 1.0
+            slow.append(p < 0.5)
+            stalled.append(p < 0.1 or (p < 0.5 and self._slow[i]))  # a gross stall at once
+        cy.stalled = st = stalled
         self._slow = slow
         if any(st):
             names = ", ".join(n for n, x in zip(WHEEL_NAMES, st, strict=True) if x)
