@@ -44,6 +44,9 @@ drive steps (VO stepping, a waypoint) numbers them ``N.1, N.2, ...``. Angles fol
 
 Validation errors raise ``SequenceError`` (a ``ValueError``) with one line naming the file, the step
 and the field.
+
+Size: about 600 lines for one job, the drive-sequence format: its schema, validation that names the
+step and field of every error, and the expansion into drive steps.
 """
 
 from __future__ import annotations

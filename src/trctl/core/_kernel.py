@@ -19,6 +19,9 @@ through the sample-by-sample code. Libm's sin, cos and atan are scalar calls tha
 fast build) evaluated branch-free: within 2.3e-16 of numpy's sin and cos for |x| <= 1e5 (2 ulp for
 |x| <= 4; the kernels only see |x| < 2) and 2 ulp of numpy's arctan (``tests/test_kernel.py``), far
 inside the 1e-12 the kernels are held to against the numpy reference.
+
+Size: about 900 lines for one job, the compiled twin of ``contact`` and ``rates``; the passes of
+both kernels share one tile scratch layout and its helpers, which stay defined once here.
 """
 
 from __future__ import annotations

@@ -29,6 +29,9 @@ joints) and steering angles (``position`` of the steering joints) as ``sensor_ms
 
 The joint names, topics and signs come from a ``[ros]`` table (``load_ros_map``); the defaults are the
 topics ``/imu``, ``/joint_states``, ``/cmd_vel`` and the joint names of ``trctl geometry to-urdf``.
+
+Size: about 600 lines for one job, ROS 2 in and out; reading and writing share the message layouts,
+the joint map and the axis conversion (conventions §11), kept in one place.
 """
 
 from __future__ import annotations

@@ -24,6 +24,9 @@ edges of strips are C3 (septic smootherstep; the ramp C4); a wheel of radius R_w
 point wherever the surface's concave radius of curvature exceeds R_w (true of the defaults for every
 preset). The hemisphere and spherical caps meet the ground at a kink (their edge), where a wheel's
 contact point jumps from the ground to the rock.
+
+Size: about 600 lines for one job, the terrain classes; most of it is each shape's closed-form
+gradient and Hessian, which the settling simulator's contact search needs analytically.
 """
 
 from __future__ import annotations
