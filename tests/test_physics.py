@@ -647,3 +647,20 @@ def test_simulate_takes_rover_and_geometry_file_with_a_plant_table_and_names_bad
     res = CliRunner().invoke(main, ["simulate", "--scenario", "flat-straight", "--geometry", str(geo),
                                     "--out", str(out)])  # fmt: skip
     assert res.exit_code != 0 and "masss" in res.output and "Traceback" not in res.output
+
+
+def test_height_field_ground_compiles_and_carries_the_rover_at_the_terrain_height():
+    from trctl import terrain as T
+    from trctl.sim.mujoco import patches_from_terrain
+
+    terr = T.make("bump", G, height=0.2, length=2.0)
+    patches = patches_from_terrain(terr, profile_boxes=False)
+    assert [q.kind for q in patches] == ["hfield", "plane"]
+    p = Plant(G, patches=patches)  # no terrain given: ground_height casts MuJoCo rays at the built ground
+    p.place(-3.0)
+    p.data.qpos[0:3] = [0.0, 0.0, 200.0]
+    p._mj.mj_forward(p.model, p.data)
+    xs = np.linspace(terr.bounds[0] + 0.5, terr.bounds[1] - 0.5, 50)
+    ray = np.array([p.ground_height(a, 0.3) for a in xs])
+    true = terr.height(xs, np.full_like(xs, 0.3))
+    assert np.ptp(true) > 0.1 and np.abs(ray - true).max() < 0.01

@@ -289,9 +289,11 @@ def add_ground(spec: Any, patches: list[SurfacePatch], cfg: PlantConfig) -> list
             hmin, hmax = float(h.min()), float(h.max())
             span = max(hmax - hmin, 1e-6)
             # MuJoCo rows run along its +y = trctl -y: flip the rows of the (y-ascending) grid.
-            data.append(((h - hmin) / span)[::-1, :].astype(np.float32).ravel())
-            spec.add_hfield(name=f"hf{k}", nrow=h.shape[0], ncol=h.shape[1],
-                            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), span, 0.5])  # fmt: skip
+            d = ((h - hmin) / span)[::-1, :].astype(np.float32).ravel()
+            data.append(d)
+            hf = spec.add_hfield(name=f"hf{k}", nrow=h.shape[0], ncol=h.shape[1],
+                                 size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), span, 0.5])  # fmt: skip
+            hf.userdata = d.tolist()  # MuJoCo rescales it to [0, 1] (already so); compile_model recopies it
             cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
             g = wb.add_geom(name=name, type=G.mjGEOM_HFIELD, hfieldname=f"hf{k}",
                             pos=to_mujoco([cx, cy, -hmin]))  # fmt: skip

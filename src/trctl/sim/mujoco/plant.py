@@ -35,6 +35,15 @@ from .raw import RAW, Sensors, decode_raw
 __all__ = ["Plant"]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (n, 3) arrays (numpy's ``cross`` costs more than the arithmetic)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 class Plant:
     """The simulated rover. ``command(theta_dot, psi)`` sets the servo targets; ``step(n)`` advances
     ``n`` physics steps; ``sensors()`` reads a sample. ``place(x, y, yaw)`` drops the rover on the
@@ -285,7 +294,7 @@ class Plant:
         # wheel centre velocity and spin (world, MuJoCo axes) from the com-based velocities of the step
         cv = d.cvel[b]
         w_abs = cv[:, 0:3]
-        v_c = cv[:, 3:6] + np.cross(w_abs, d.xpos[b] - d.subtree_com[self._chassis])
+        v_c = cv[:, 3:6] + _cross(w_abs, d.xpos[b] - d.subtree_com[self._chassis])
         axle = d.xmat[b][:, 1::3]  # column y of each wheel's rotation: its hinge axis
         row[RAW.rim_speed] = (w_abs * axle).sum(axis=1) * self.geom.R_w
         # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
@@ -316,7 +325,7 @@ class Plant:
         row[RAW.resultant] = np.sqrt((tot * tot).sum(axis=1))
         # slip truth: the wheel centre's speed along the contact tangent (rolling direction in the
         # contact plane: axle x normal), the ground being at rest; NaN for a wheel off the ground
-        tdir = np.cross(axle, nvec)
+        tdir = _cross(axle, nvec)
         tn = np.sqrt((tdir * tdir).sum(axis=1))
         ok = per[:, 6] > 1e-6
         vt = (v_c * tdir).sum(axis=1) / np.where(ok, tn, 1.0)
