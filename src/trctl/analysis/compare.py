@@ -46,6 +46,7 @@ __all__ = [
     "plot_cdfs",
     "pool",
     "slip",
+    "lifted_fraction",
     "wheelie_counts",
 ]
 

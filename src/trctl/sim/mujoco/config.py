@@ -243,14 +243,9 @@ class PlantConfig:
         """
         table = None
         if path:
-            import tomllib
-            from pathlib import Path
+            from ...core.config import load_config  # the one TOML loader (its errors name the file)
 
-            try:
-                data = tomllib.loads(Path(path).read_text())
-            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-                raise ValueError(f"{path}: cannot read its [plant] table ({e})") from None
-            table = data.get("plant")
+            table = load_config(path, "geometry").get("plant")
         try:
             return cls.for_geometry(geom, base, table)
         except ValueError as e:
