@@ -47,7 +47,8 @@ def main() -> None:
         "grid": {"terrain": {"seed": {"start": 0, "stop": a.runs}}},
     }  # fmt: skip
     _, runs = expand(data)
-    print(f"load average {os.getloadavg()[0]:.2f} (cores {os.cpu_count()}); {a.runs} runs, "
+    load0 = os.getloadavg()[0]
+    print(f"load average {load0:.2f} (cores {os.cpu_count()}); {a.runs} runs, "
           f"length scale {a.length_scale}")  # fmt: skip
 
     g = RoverGeometry.preset("curiosity")
@@ -85,7 +86,10 @@ def main() -> None:
           f"{1e3 * (walls[1] - in_worker[1]) / n:.0f} ms")  # fmt: skip
     same = metrics[1] == metrics[2] == base_metrics
     print(f"metrics identical in-process, 1 and 2 workers: {same}")
-    print(f"load average after {os.getloadavg()[0]:.2f}")
+    after = os.getloadavg()[0]
+    print(f"load average after {after:.2f}")
+    if max(load0, after) > (os.cpu_count() or 1):
+        print("WARNING: more runnable jobs than cores: the ratios above measure the other jobs too")
 
 
 if __name__ == "__main__":
