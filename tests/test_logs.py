@@ -183,7 +183,7 @@ def test_bad_columns_raise_before_anything_is_written(tmp_path, cols):
     assert list(tmp_path.iterdir()) == []
 
 
-_HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_json_values"}
+_HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_encode_cdr"}
 
 
 @pytest.mark.parametrize("ext", FORMATS)
@@ -216,33 +216,59 @@ def test_write_is_atomic_when_a_column_fails_to_encode_midway(tmp_path, ext, mon
     assert _same(logs.read_table(p).columns, good)
 
 
-def test_mcap_is_strict_json_with_schema_and_log_time_from_time_column(tmp_path):
+def test_mcap_is_ros2_cdr_that_a_standard_decoder_reads_with_log_time_from_time_column(tmp_path):
+    """Foxglove and PlotJuggler decode ``ros2msg``/``cdr`` channels; so does mcap_ros2's decoder, an
+    implementation independent of trctl's numpy encoder."""
     from mcap.reader import make_reader
 
+    decoder = pytest.importorskip("mcap_ros2.decoder")
     cols = {
         "time": np.array([0.0, 0.125, np.nan, 0.375]),
-        "x": np.array([np.nan, np.inf, -np.inf, 1.0]),
-        "k": np.array([1, 2, 3, 4]),
+        "x": np.array([np.nan, np.inf, -np.inf, -0.0]),
+        "k": np.array([1, 2, -(2**63), 2**63 - 1]),
         "f": np.array([True, False, True, True]),
+        "Bad Name,1": np.array([1.5, 2.5, 3.5, 4.5]),
     }
     p = logs.write_table(tmp_path / "run.mcap", cols, metadata={"rover": "osr"})
-
-    def no_constants(c):
-        raise AssertionError(f"non-JSON constant {c}")
-
     with p.open("rb") as fh:
-        r = make_reader(fh)
-        msgs = list(r.iter_messages(topics=["telemetry"]))
-        (schema, channel, _), *_ = msgs
-        assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-        js = json.loads(schema.data)
-        assert js["type"] == "object" and list(js["properties"]) == list(cols)
-        assert js["properties"]["f"]["type"] == "boolean" and js["properties"]["k"]["type"] == "integer"
-        rows = [json.loads(m.data, parse_constant=no_constants) for _, _, m in msgs]
-        assert [m.log_time for _, _, m in msgs] == [0, 125_000_000, 125_000_000, 375_000_000]
-        assert rows[0]["x"] == "NaN" and rows[1]["x"] == "Infinity" and rows[2]["x"] == "-Infinity"
-        assert rows[3] == {"time": 0.375, "x": 1.0, "k": 4, "f": True}
-        assert {m.name: m.metadata for m in r.iter_metadata()}["trctl"] == {"rover": "osr"}
+        r = make_reader(fh, decoder_factories=[decoder.DecoderFactory()])
+        msgs = list(r.iter_decoded_messages(topics=["telemetry"]))
+        schema, channel, _, _ = msgs[0]
+        assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+        assert schema.name == "trctl_msgs/msg/Row"
+        text = schema.data.decode()
+        assert "float64 time" in text and "int64 k" in text and "bool f" in text and "bad_name_1" in text
+        assert [m.log_time for _, _, m, _ in msgs] == [0, 125_000_000, 125_000_000, 375_000_000]
+        d = [m for *_, m in msgs]
+        assert np.isnan(d[0].x) and d[1].x == np.inf and d[2].x == -np.inf and np.signbit(d[3].x)
+        assert [m.k for m in d] == cols["k"].tolist() and [m.f for m in d] == cols["f"].tolist()
+        assert d[3].time == 0.375 and d[2].bad_name_1 == 3.5
+        md = {m.name: m.metadata for m in r.iter_metadata()}
+        assert md["trctl"] == {"rover": "osr"}
+        assert json.loads(md["trctl.format"]["names"]) == list(cols)
+    assert _same(cols, logs.read_table(p).columns)
+
+
+def test_mcap_files_of_earlier_versions_json_rows_still_read(tmp_path):
+    from mcap.writer import Writer
+
+    p = tmp_path / "old.mcap"
+    with p.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        schema = {"type": "object", "properties": {"t": {}, "x": {}, "k": {}, "f": {}},
+                  "x-trctl-dtypes": ["float64", "float64", "int64", "bool"]}  # fmt: skip
+        sid = w.register_schema("trctl.telemetry", "jsonschema", json.dumps(schema).encode())
+        cid = w.register_channel("telemetry", "json", sid)
+        w.add_metadata("trctl", {"rover": "curiosity"})
+        for i, x in enumerate([1.5, "NaN", "-Infinity"]):
+            row = {"t": i / 8, "x": x, "k": i, "f": i == 1}
+            w.add_message(cid, log_time=i, data=json.dumps(row).encode(), publish_time=i)
+        w.finish()
+    t = logs.read_table(p)
+    assert t.metadata == {"rover": "curiosity"} and t.columns["k"].tolist() == [0, 1, 2]
+    assert t.columns["x"][0] == 1.5 and np.isnan(t.columns["x"][1]) and t.columns["x"][2] == -np.inf
+    assert t.columns["f"].tolist() == [False, True, False]
 
 
 def test_csv_is_readable_by_plain_csv_tools(tmp_path):
