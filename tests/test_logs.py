@@ -429,3 +429,258 @@ def test_summary_duration_and_distance_are_spans_even_out_of_order():
     cols = {"time": np.array([3.0, 1.0, np.nan, 2.0]), "odometry": np.array([0.2, np.nan, 0.5, 0.1])}
     s = summarize(cols)
     assert s["duration_s"] == 2.0 and s["distance_m"] == pytest.approx(0.4)
+
+
+# ---------------------------------------------------------------------------------------- hostile files
+def _one_line_logerror(p: Path) -> str:
+    with pytest.raises(logs.LogError) as e:
+        logs.read_table(p)
+    msg = str(e.value)
+    assert msg.startswith(str(p)) and "\n" not in msg
+    return msg
+
+
+def test_non_object_json_metadata_is_a_one_line_error_in_read_and_info(tmp_path):
+    """Issue 9 #3: ``trctl.metadata = [1, 2]`` in Parquet or ``# metadata: 5`` in a CSV raised TypeError."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "m.parquet"
+    pq.write_table(pa.table({"a": [1.0]}).replace_schema_metadata({"trctl.metadata": "[1, 2]"}), p)
+    assert "metadata" in _one_line_logerror(p)
+    c = tmp_path / "m.csv"
+    logs.write_table(c, {"a": np.array([1.0])}, metadata={"k": "v"})
+    c.write_text(c.read_text().replace('# metadata: {"k": "v"}', "# metadata: 5"))
+    assert "metadata" in _one_line_logerror(c)
+    c2 = tmp_path / "deep.csv"
+    c2.write_text(c.read_text().replace("# metadata: 5", "# metadata: " + "[" * 100_000))
+    _one_line_logerror(c2)
+    for f in (p, c):
+        r = CliRunner().invoke(main, ["info", str(f)])
+        assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)
+        assert len(r.output.strip().splitlines()) == 1 and r.output.startswith("Error:")
+
+
+def test_csv_fields_over_the_csv_module_limit_are_read(tmp_path):
+    """Issue 9 #4: ``_csv.Error: field larger than field limit (131072)``."""
+    import csv
+
+    limit = csv.field_size_limit()
+    long_name = "x" * 200_000
+    p = tmp_path / "plain.csv"
+    p.write_text(f"time,{long_name}\n0.0,1.5\n")
+    t = logs.read_table(p)
+    assert list(t.columns) == ["time", long_name] and t.columns[long_name][0] == 1.5
+    p.write_text('time,note\n0.0,"' + "1" * 200_000 + '"\n')
+    assert logs.read_table(p).columns["note"][0] == float("1" * 200_000)
+    q = logs.write_table(tmp_path / "trctl.csv", {long_name: np.array([2.5])})
+    assert list(logs.read_table(q).columns) == [long_name]
+    assert csv.field_size_limit() == limit  # the process-wide limit is restored
+
+
+def test_non_utf8_parquet_column_name_is_a_one_line_error(tmp_path):
+    """Issue 9 #5: ``UnicodeDecodeError`` in ``trctl info``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "u.parquet"
+    pq.write_table(pa.table({"qqqzz": np.zeros(3)}), p, store_schema=False)
+    p.write_bytes(p.read_bytes().replace(b"qqqzz", b"\xff\xfeqzz"))
+    assert "UTF-8" in _one_line_logerror(p)
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code == 1 and len(r.output.strip().splitlines()) == 1 and "UTF-8" in r.output
+
+
+def test_duplicate_parquet_column_names_are_an_error_not_a_lost_column(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "d.parquet"
+    pq.write_table(pa.Table.from_arrays([pa.array([1.0]), pa.array([2.0])], names=["a", "a"]), p)
+    assert "duplicate" in _one_line_logerror(p)
+
+
+def test_info_json_is_strict_for_huge_odometry(tmp_path):
+    """Issue 9 #10: odometry +-1e308 gave ``"distance_m": Infinity``."""
+    cols = _synthetic_run()
+    cols["odometry"][:200] = -1e308
+    cols["odometry"][200:] = 1e308
+    p = logs.write_table(tmp_path / "big.parquet", cols)
+    r = CliRunner().invoke(main, ["info", str(p), "--json"])
+    assert r.exit_code == 0, r.output
+
+    def no_constants(c):
+        raise AssertionError(f"non-JSON constant {c}")
+
+    d = json.loads(r.output, parse_constant=no_constants)
+    assert d["distance_m"] is None
+
+
+def test_strict_json_replaces_non_finite_values_and_converts_numpy():
+    from trctl.io.files import strict_json
+
+    obj = {"a": np.float64("nan"), "b": [np.inf, -np.inf, 1.5], "c": np.arange(3), "d": np.int64(7),
+           "e": (np.bool_(True), None), "f": Path("/x")}  # fmt: skip
+    assert json.loads(strict_json(obj)) == {"a": None, "b": [None, None, 1.5], "c": [0, 1, 2], "d": 7,
+                                            "e": [True, None], "f": "/x"}  # fmt: skip
+
+
+@pytest.mark.parametrize("variant", ["crlf", "bom", "bom+crlf"])
+def test_trctl_csv_with_crlf_or_bom_reads_as_trctl_csv(tmp_path, variant):
+    """Issue 9 #11: such files were read as plain CSV with a misleading message."""
+    cols = _random_table(30, seed=3)
+    p = logs.write_table(tmp_path / "run.csv", cols, metadata={"rover": "osr"}, topic="t")
+    raw = p.read_bytes()
+    if "crlf" in variant:
+        raw = raw.replace(b"\n", b"\r\n")
+    if "bom" in variant:
+        raw = b"\xef\xbb\xbf" + raw
+    p.write_bytes(raw)
+    t = logs.read_table(p)
+    assert _same(cols, t.columns) and t.metadata == {"rover": "osr"} and t.topic == "t"
+    p.write_bytes(raw.replace(b"trctl-csv 1", b"trctl-csv 9"))
+    assert "version" in _one_line_logerror(p)
+
+
+def test_plain_csv_with_bom_keeps_the_first_column_name(tmp_path):
+    p = tmp_path / "s.csv"
+    p.write_bytes(b"\xef\xbb\xbftime,beta\r\n0.0,0.1\r\n")
+    assert list(logs.read_table(p).columns) == ["time", "beta"]
+
+
+_SLOW_WRITER = """
+import sys, time
+import numpy as np
+from trctl.io import logs
+real = logs._encode_arrow
+def slow(name, a):
+    print("writing", flush=True)
+    time.sleep(60)
+    return real(name, a)
+logs._encode_arrow = slow
+logs.write_table(sys.argv[1], {"a": np.zeros(3)})
+"""
+
+
+def _src_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(Path(__file__).parents[1] / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def test_a_killed_write_leaves_a_hidden_temp_file_that_the_next_write_removes(tmp_path):
+    """Issue 9 #11: killed writes left ``.tmp`` files behind for good."""
+    import signal
+    import subprocess
+    import sys
+
+    p = tmp_path / "run.parquet"
+    proc = subprocess.Popen([sys.executable, "-c", _SLOW_WRITER, str(p)], stdout=subprocess.PIPE,
+                            env=_src_env())  # fmt: skip
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"writing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    left = [q.name for q in tmp_path.iterdir()]
+    assert len(left) == 1 and left[0].startswith(".run.parquet.trctl-") and left[0].endswith(".tmp")
+    assert not p.exists()
+    (tmp_path / ".run.parquet.trctl-1-keep.tmp.txt").write_text("not a temp of ours: other suffix, pid 1")
+    logs.write_table(p, {"a": np.ones(2)})
+    assert sorted(q.name for q in tmp_path.iterdir()) == [".run.parquet.trctl-1-keep.tmp.txt", "run.parquet"]
+
+
+# ---------------------------------------------------------------------------------------- streaming
+def test_telemetry_writer_streams_records_and_blocks_to_every_format(tmp_path):
+    cols = _random_table(500, seed=9)
+    for ext in FORMATS:
+        p = tmp_path / f"s{ext}"
+        with logs.TelemetryWriter(p, metadata={"rover": "osr"}, topic="tlm", sync_interval=1e-3) as w:
+            for i in range(200):
+                w.write({k: a[i].item() for k, a in cols.items()})
+            w.write({k: a[200:] for k, a in cols.items()})
+            assert logs.journal_path(p).exists() and not p.exists()
+        assert not logs.journal_path(p).exists() and w.rows == 500
+        t = logs.read_table(p)
+        assert _same(cols, t.columns) and t.metadata == {"rover": "osr"} and t.topic == "tlm", ext
+
+
+def test_telemetry_writer_keeps_a_readable_journal_on_error_and_refuses_to_overwrite_it(tmp_path):
+    p = tmp_path / "run.parquet"
+    with pytest.raises(RuntimeError), logs.TelemetryWriter(p) as w:
+        for i in range(50):
+            w.write({"time": i / 8, "x": float(i), "ok": i % 2 == 0})
+        raise RuntimeError("the simulation failed")
+    assert not p.exists()
+    t = logs.read_table(logs.journal_path(p))
+    assert t.columns["x"].tolist() == list(range(50)) and t.columns["ok"].dtype == np.bool_
+    with pytest.raises(ValueError, match="journal of an interrupted run"):
+        logs.TelemetryWriter(p)
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code == 1 and "partial.mcap" in r.output
+    with pytest.raises(ValueError, match="columns differ"), logs.TelemetryWriter(tmp_path / "b.mcap") as w:
+        w.write({"a": 1.0})
+        w.write({"b": 1.0})
+
+
+def test_truncated_mcap_is_an_error_unless_recovering(tmp_path):
+    cols = _random_table(3000, seed=2)
+    p = tmp_path / "run.mcap"
+    with logs.TelemetryWriter(p, sync_interval=1e-9) as w:  # a chunk per write
+        for s in range(0, 3000, 500):
+            w.write({k: a[s : s + 500] for k, a in cols.items()})
+    raw = p.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) * 2 // 3])
+    assert "--recover" in _one_line_logerror(cut)
+    t = logs.read_table(cut, recover=True)
+    n = t.n_rows
+    assert 500 <= n < 3000 and n % 500 == 0 and "recovered" in t.note
+    assert _same({k: a[:n] for k, a in cols.items()}, t.columns)
+    r = CliRunner().invoke(main, ["info", str(cut), "--recover", "--json"])
+    assert r.exit_code == 0 and json.loads(r.output)["samples"] == n
+
+
+_STREAMER = """
+import sys, time
+from trctl.io.logs import TelemetryWriter
+with TelemetryWriter(sys.argv[1]) as w:
+    i = 0
+    print("started", flush=True)
+    while True:
+        w.write({"i": i, "wall": time.time(), "x": i * 0.5, "flag": i % 3 == 0})
+        i += 1
+        time.sleep(0.0005)
+"""
+
+
+def test_sigkill_at_random_moments_loses_at_most_the_last_second(tmp_path):
+    """Deliver 2: a real SIGKILL at a random moment; the journal reads back as an exact prefix of what
+    was written, ending at most about a second (the sync interval) before the kill."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rng = np.random.default_rng(7)
+    for trial in range(4):
+        p = tmp_path / f"k{trial}.parquet"
+        proc = subprocess.Popen([sys.executable, "-c", _STREAMER, str(p)], stdout=subprocess.PIPE,
+                                env=_src_env())  # fmt: skip
+        assert proc.stdout is not None and proc.stdout.readline().strip() == b"started"
+        started_at = time.time()
+        time.sleep(rng.uniform(0.3, 3.0))
+        killed_at = time.time()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        j = logs.journal_path(p)
+        assert j.exists() and not p.exists()
+        t = logs.read_table(j)
+        c = t.columns
+        n = t.n_rows
+        assert c["i"].tolist() == list(range(n)) and (c["x"] == 0.5 * c["i"]).all()
+        assert (c["flag"] == (c["i"] % 3 == 0)).all()
+        if n:
+            assert killed_at - c["wall"][-1] < 1.0 + 0.5, (trial, killed_at - c["wall"][-1])
+        else:  # nothing synced yet: only possible within the first second
+            assert killed_at - started_at < 1.5 and list(c) == ["i", "wall", "x", "flag"]
+        r = CliRunner().invoke(main, ["info", str(j)])
+        assert r.exit_code == 0 and "recovered" in r.output

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,6 +57,9 @@ SENSOR_COLUMNS: tuple[str, ...] = (
 )  # fmt: skip
 #: Optional columns (measured suspension rates).
 OPTIONAL_COLUMNS: tuple[str, ...] = ("differential_rate", "bogie_l_rate", "bogie_r_rate")
+
+
+_STEP_ID_MAX = 2.0**63  # the smallest float beyond int64
 
 
 @dataclass(frozen=True)
@@ -91,12 +94,18 @@ def _col(columns: Mapping[str, np.ndarray], name: str, n: int) -> list[float]:
 
 
 def replay(
-    columns: Mapping[str, np.ndarray], geom: RoverGeometry, params: ControllerParams | None = None
+    columns: Mapping[str, np.ndarray],
+    geom: RoverGeometry,
+    params: ControllerParams | None = None,
+    sink: Callable[[Mapping[str, Any]], None] | None = None,
 ) -> ReplayResult:
     """Run a fresh controller over every row of a sensor log (module docstring for the columns).
 
-    Raises ``ValueError`` naming the first missing or non-numeric column, or for an empty table; the
-    per-sample controller itself never raises."""
+    ``columns`` is the sensor log, ``geom`` the rover, ``params`` the controller's parameters (defaults
+    if None); ``sink``, if given, receives each telemetry record as it is made (e.g.
+    ``trctl.io.logs.TelemetryWriter.write``, which streams it to disk). Raises ``ValueError`` naming the
+    first missing or non-numeric column, or for an empty table; the per-sample controller itself never
+    raises."""
     from ..io.telemetry import records_to_columns
 
     missing = [c for c in SENSOR_COLUMNS if c not in columns]
@@ -123,7 +132,7 @@ def replay(
         key = (L["step_id"][i], L["step_length"][i], L["step_delta_heading"][i])
         if key not in steps:
             steps[key] = _step_of(*key)
-        records.append(
+        rec = (
             ctl.step(
                 ControllerSample(
                     time=L["time"][i], omega=omega[i], roll=L["roll"][i], pitch=L["pitch"][i],
@@ -133,6 +142,9 @@ def replay(
                 )
             ).telemetry
         )  # fmt: skip
+        records.append(rec)
+        if sink is not None:
+            sink(rec)
     seconds = time.perf_counter() - t0
     return ReplayResult(records_to_columns(records), n, ctl.internal_errors, seconds)
 
@@ -140,6 +152,8 @@ def replay(
 def _step_of(sid: float, length: float, dh: float) -> DriveStep | _RejectedStep | None:
     if not math.isfinite(sid) or sid < 0:
         return None
+    if sid >= _STEP_ID_MAX:  # an int64 telemetry field cannot carry it: this row's step is rejected
+        return _RejectedStep(-1, length, dh, f"step_id {sid!r} beyond the int64 range of telemetry")
     try:
         return DriveStep(length, dh, int(sid))
     except ValueError as e:

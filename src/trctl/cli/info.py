@@ -35,25 +35,34 @@ def typed_metadata(md: Mapping[str, str]) -> dict[str, Any]:
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--topic", default=None, help="MCAP topic to read (default: the only one, or 'telemetry').")
-def info(file: str, as_json: bool, topic: str | None) -> None:
+@click.option("--recover", is_flag=True,
+              help="Read an MCAP file whose write was interrupted, up to its last complete chunk "
+                   "(journals, *.partial.mcap, are read so without it).")  # fmt: skip
+def info(file: str, as_json: bool, topic: str | None, recover: bool) -> None:
     """Summarise a telemetry log (.parquet, .csv, .mcap): samples, distance, speed ratio, failures,
-    faults, wheelie detections and telemetry size per metre."""
-    from ..io.logs import LogError, read_table
+    faults, wheelie detections and telemetry size per metre. The journal of an interrupted run
+    (``OUT.partial.mcap``) reads as far as it was written."""
+    from ..io.logs import LogError, journal_path, read_table
 
     try:
-        table = read_table(file, topic=topic)
+        table = read_table(file, topic=topic, recover=True if recover else None)
     except LogError as e:
-        raise click.ClickException(str(e)) from None
+        msg = str(e)
+        if "no such file" in msg and journal_path(file).is_file():
+            msg += f"; the run was interrupted: its journal is {journal_path(file)}"
+        raise click.ClickException(msg) from None
+    except ValueError as e:
+        raise click.ClickException(f"{file}: {e}") from None
     s = summarize(table.columns)
     if as_json:
-        click.echo(
-            dumps(
-                {"file": file, "topic": table.topic, "metadata": typed_metadata(table.metadata), **s},
-                indent=2,
-            )
-        )
+        doc = {"file": file, "topic": table.topic, "metadata": typed_metadata(table.metadata)}
+        if table.note:
+            doc["recovered"] = table.note
+        click.echo(dumps({**doc, **s}, indent=2))
         return
     click.echo(f"{'file':<16}  {file} (topic {table.topic})")
+    if table.note:
+        click.echo(f"{'recovered':<16}  {table.note}")
     for k, v in table.metadata.items():
         click.echo(f"{'meta ' + k:<16}  {' '.join(v.split())}")
     click.echo(format_summary(s))

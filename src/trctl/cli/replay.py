@@ -72,9 +72,17 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
            topic: str | None, ros_map_file: str | None, ros_out: bool, as_json: bool) -> None:  # fmt: skip
     import json
 
-    from ..io.logs import LogError, read_table, write_table
+    from ..io.files import OutputError, check_destination
+    from ..io.logs import FORMATS, LogError, TelemetryWriter, read_table
     from ..io.ros import add_joint_commands, is_ros_bag, load_ros_map, read_bag
 
+    try:  # before any work: an output that would destroy an input, or cannot be written, is refused
+        if not out_path.lower().endswith(FORMATS):
+            raise OutputError(f"{out_path}: unknown log format; use {', '.join(FORMATS)}")
+        inputs = [input_path, params_file, geometry_file, ros_map_file]
+        check_destination(out_path, inputs, what="telemetry output")
+    except OutputError as e:
+        raise click.ClickException(str(e)) from None
     g = load_geometry(preset, geometry_file)
     if ros_out and not out_path.lower().endswith(".mcap"):
         raise click.ClickException("--ros: the output must be an .mcap file")
@@ -108,16 +116,20 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
             params_note = " (controller parameters from the log's metadata)"
         else:
             params = ControllerParams()
-        res = run_replay(columns, g, params)
     except (LogError, ValueError) as e:
         raise click.ClickException(f"{input_path}: {e}" if input_path not in str(e) else str(e)) from None
     meta = {"source": str(input_path), "rover": g.name, "params": dumps(params.to_dict())}
-    try:
-        write_table(out_path, res.columns, metadata=meta, topic="telemetry")
+    try:  # the telemetry streams to a journal beside out_path: a kill loses at most the last second
+        with TelemetryWriter(out_path, metadata=meta, topic="telemetry") as w:
+            res = run_replay(columns, g, params, sink=w.write)
         if ros_out:
             add_joint_commands(out_path, res.columns, ros_map)
-    except (LogError, ValueError, OSError) as e:
-        raise click.ClickException(f"{out_path}: {e}") from None
+    except (LogError, OutputError) as e:
+        raise click.ClickException(str(e)) from None
+    except ValueError as e:
+        raise click.ClickException(f"{input_path}: {e}" if input_path not in str(e) else str(e)) from None
+    except OSError as e:
+        raise click.ClickException(f"{out_path}: cannot write ({e.strerror or e})") from None
     s = summary(res)
     if as_json:
         click.echo(dumps({"input": input_path, "output": out_path, "rover": g.name, **s}, indent=2))

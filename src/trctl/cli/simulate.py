@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import click
 import numpy as np
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "sidecar_path"]
+
+
+def sidecar_path(out: Path) -> Path:
+    """The JSON step summary beside ``out``: ``OUT.json`` with ``out``'s whole name kept
+    (``telemetry.parquet.json``), so it cannot be another output's file or a user's ``telemetry.json``."""
+    return out.with_name(out.name + ".json")
+
+
+def _is_sidecar(p: Path) -> bool:
+    """Whether ``p`` is a summary written by ``trctl simulate`` (safe to replace)."""
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(d, dict) and "summary_of" in d and "steps" in d
 
 
 @click.command("simulate", short_help="Run one scenario or drive-sequence file on the physics testbed.")
@@ -42,15 +58,18 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
-    and the sensor log the controller read (gyro, attitude, suspension, steering, currents, steps; the
-    schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
+    named ``OUT.json`` (``telemetry.parquet.json``; an existing file of that name that is not such a
+    summary is never overwritten), and the sensor log the controller read (gyro, attitude, suspension,
+    steering, currents, steps; the schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
     it reproduces the run's commands.
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
-    ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence."""
+    ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence. Every
+    destination is checked before the simulation runs, and each file is written atomically."""
     from ..analysis.compare import wheelie_counts
-    from ..io.logs import write_table
+    from ..io.files import OutputError, atomic_path, atomic_write, check_destination, write_json
+    from ..io.logs import FORMATS, write_table
     from ..io.strict_json import dumps
     from ..sim.drive import telemetry_table
     from ..sim.scenarios import get, run_scenario
@@ -59,6 +78,28 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         raise click.UsageError("give --scenario, --plan or both")
     if (terrain_name or terrain_file) and plan_file is None:
         raise click.UsageError("--terrain and --terrain-file go with --plan")
+    out = Path(out_path)
+    side = sidecar_path(out)
+    sens = (
+        Path(sensors_path)
+        if sensors_path
+        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
+    )
+    try:  # every destination is checked before the simulation, not after it
+        if not out.name.lower().endswith((*FORMATS, ".npz")):
+            raise OutputError(f"{out}: unknown output format; use {', '.join((*FORMATS, '.npz'))}")
+        if not sens.name.lower().endswith(FORMATS):
+            raise OutputError(f"{sens}: unknown log format; use {', '.join(FORMATS)}")
+        inputs = [plan_file, terrain_file]
+        check_destination(out, inputs, what="telemetry output")
+        check_destination(sens, [*inputs, out], what="sensor log")
+        check_destination(side, [*inputs, out, sens], what="summary")
+        if side.exists() and not _is_sidecar(side):
+            raise OutputError(f"{side}: exists and is not a trctl simulate summary; it is not overwritten")
+        if plot_path:
+            check_destination(plot_path, [*inputs, out, sens, side], what="plot")
+    except OutputError as e:
+        raise click.ClickException(str(e)) from None
     kw: dict = {}
     try:
         if plan_file is not None:
@@ -91,31 +132,28 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
                             length_scale=length_scale, **kw)  # fmt: skip
     except ValueError as e:  # a rover or terrain the physics testbed cannot build
         raise click.ClickException(str(e)) from None
-    out = Path(out_path)
-    summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": plant, "run": run_idx, "plan": plan_file,
-               "steps": r.steps}  # fmt: skip
-    if out.suffix.lower() == ".npz":
-        np.savez_compressed(out, allow_pickle=False, **r.samples)
-    else:
-        md = {k: v if isinstance(v, str) else dumps(v) for k, v in summary.items() if k != "steps"}
-        try:
-            write_table(out, telemetry_table(r), metadata=md)
-        except ValueError as e:
-            raise click.ClickException(str(e)) from None
-    sens = (
-        Path(sensors_path)
-        if sensors_path
-        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
-    )
+    summary = {"summary_of": out.name, "scenario": sc.name, "approximation": sc.approximation,
+               "trctl": trctl_on, "wheelie_suppression": wheelie, "plant": plant, "run": run_idx,
+               "plan": plan_file, "steps": r.steps}  # fmt: skip
+    md = {
+        k: v if isinstance(v, str) else dumps(v)
+        for k, v in summary.items()
+        if k not in ("steps", "summary_of")
+    }
     smd = {"scenario": sc.name, "rover": r.geometry_name, "plant": plant, "run": dumps(run_idx),
            "params": dumps(r.options.controller_params().to_dict())}  # fmt: skip
     try:
+        if out.suffix.lower() == ".npz":
+            with atomic_write(out) as f:
+                np.savez_compressed(f, allow_pickle=False, **r.samples)
+        else:
+            write_table(out, telemetry_table(r), metadata=md)
         write_table(sens, r.sensors, metadata=smd, topic="sensors")
+        write_json(side, summary)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
-    side = out.with_suffix(".json")
-    side.write_text(dumps(summary, indent=1))
+    except OSError as e:
+        raise click.ClickException(f"{out}: cannot write ({e.strerror or e})") from None
     s = r.samples
     m = s["driving"]
     load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()
@@ -131,5 +169,6 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         from ..analysis.wheelie_plot import plot_time_history
 
         title = f"{sc.name}, TRCTL {'on' if trctl_on else 'off'}, suppression {'on' if wheelie else 'off'}"
-        plot_time_history({sc.name: r}, Path(plot_path), title=title)
+        with atomic_path(plot_path) as tmp:
+            plot_time_history({sc.name: r}, tmp, title=title)
         click.echo(f"wrote {plot_path}")

@@ -36,7 +36,7 @@ __all__ = [
     "write_json",
 ]
 
-_TMP_RE = re.compile(r"\.trctl-(\d+)-[A-Za-z0-9_]+\.tmp$")
+_TMP_RE = re.compile(r"\.trctl-(\d+)-[A-Za-z0-9_]+\.tmp(\.[A-Za-z0-9]+)?$")
 
 
 class OutputError(ValueError):
@@ -116,12 +116,14 @@ def clean_stale_temps(path: str | os.PathLike[str]) -> list[Path]:
     return removed
 
 
-def temp_path(path: str | os.PathLike[str]) -> tuple[int, Path]:
-    """A new temporary file beside ``path`` (named as the module docstring says): ``(fd, path)``."""
+def temp_path(path: str | os.PathLike[str], keep_suffix: bool = False) -> tuple[int, Path]:
+    """A new temporary file beside ``path`` (named as the module docstring says, ending in ``path``'s
+    suffix too if ``keep_suffix``, for writers that pick the format by extension): ``(fd, path)``."""
     p = Path(path)
     parent = p.parent if str(p.parent) else Path(".")
     clean_stale_temps(p)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.trctl-{os.getpid()}-", suffix=".tmp", dir=parent)
+    suffix = ".tmp" + (p.suffix if keep_suffix else "")
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.trctl-{os.getpid()}-", suffix=suffix, dir=parent)
     return fd, Path(tmp)
 
 
@@ -149,6 +151,23 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
         with os.fdopen(fd, "wb") as f:
             yield f
             f.flush()
+            os.fsync(f.fileno())
+        commit_temp(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """``with atomic_path(p) as tmp: fig.savefig(tmp)``: as ``atomic_write`` for writers that take a
+    path; ``tmp`` ends in ``p``'s suffix, so format-by-extension writers choose the same format."""
+    fd, tmp = temp_path(path, keep_suffix=True)
+    os.close(fd)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
         commit_temp(tmp, path)
     except BaseException:

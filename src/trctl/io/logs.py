@@ -605,6 +605,17 @@ def _scan_mcap(path: Path, recover: bool) -> _McapContent:
 def _read_mcap(path: Path, want_topic: str | None, recover: bool) -> Table:
     c = _scan_mcap(path, recover)
     topics = {ch.topic: ch for ch in c.channels.values()}
+    fmt0 = c.metadata.get(_MCAP_FORMAT, {})
+    if not topics and recover and fmt0.get("encoding") == _CDR_FORMAT and not c.complete:
+        # killed before its first chunk: the columns are known from trctl.format, no row was kept
+        try:
+            names = [str(n) for n in json.loads(fmt0["names"])]
+            dts = [_DTYPES[d] for d in fmt0["dtypes"].split(",")] if fmt0["dtypes"] else []
+            empty = {k: np.zeros(0, dtype=d) for k, d in zip(names, dts, strict=True)}
+            md = _check_metadata(c.metadata.get(_MCAP_META, {}))
+        except (ValueError, KeyError, TypeError) as e:
+            raise LogError(f"{path}: not a readable trctl MCAP log ({_one_line(e)})") from None
+        return Table(empty, md, want_topic or "telemetry", "recovered 0 rows of an interrupted write")
     if not topics:
         raise LogError(f"{path}: MCAP file has no channel{' (nothing recoverable)' if recover else ''}")
     if want_topic is not None:
