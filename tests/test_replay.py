@@ -122,3 +122,115 @@ def test_sensor_columns_are_documented_in_the_user_guide():
     for name in ("step_id", "step_length", "step_delta_heading", "differential_rate", "current_*"):
         assert name in guide
     assert set(SENSOR_COLUMNS) >= {"time", "omega_x", "bogie_l", "steer_lf", "current_rr"}
+
+
+# ---------------------------------------------------------------------------------------- hostile outputs
+@pytest.mark.parametrize("how", ["same", "symlink", "hardlink", "dotted"])
+def test_out_equal_to_the_input_is_refused_and_the_input_kept(tmp_path: Path, log, how):
+    """Issue 9 #2: ``trctl replay same.parquet --out same.parquet`` replaced the sensor log."""
+    import os
+
+    src = write_table(tmp_path / "same.parquet", log, topic="sensors")
+    before = src.read_bytes()
+    out = {"same": src, "symlink": tmp_path / "link.parquet", "hardlink": tmp_path / "hard.parquet",
+           "dotted": tmp_path / "." / "sub" / ".." / "same.parquet"}[how]  # fmt: skip
+    (tmp_path / "sub").mkdir()
+    if how == "symlink":
+        os.symlink(src, out)
+    elif how == "hardlink":
+        os.link(src, out)
+    r = CliRunner().invoke(main, ["replay", str(src), "--out", str(out)])
+    assert r.exit_code == 1 and "same file as the input" in r.output
+    assert len(r.output.strip().splitlines()) == 1 and r.output.startswith("Error:")
+    assert src.read_bytes() == before and read_table(src).topic == "sensors"
+
+
+def test_out_equal_to_the_params_or_geometry_file_or_in_a_missing_folder_is_refused(tmp_path: Path, log):
+    src = write_table(tmp_path / "s.parquet", log)
+    params = tmp_path / "p.mcap"
+    params.write_text("[controller]\n")
+    geo = tmp_path / "g.csv"
+    CUR.save(geo)
+    runner = CliRunner()
+    for args in (["--params", str(params), "--out", str(params)], ["--geometry", str(geo), "--out", str(geo)],
+                 ["--out", str(tmp_path / "absent" / "t.parquet")], ["--out", str(tmp_path / "t.txt")],
+                 ["--out", str(tmp_path)]):  # fmt: skip
+        r = runner.invoke(main, ["replay", str(src), *args])
+        assert r.exit_code in (1, 2) and isinstance(r.exception, SystemExit), (args, r.output)
+        errors = [ln for ln in r.output.splitlines() if ln.startswith("Error")]
+        assert len(errors) == 1, (args, r.output)
+    assert params.read_text() == "[controller]\n" and RoverGeometry.load(geo) == CUR
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.csv", "p.mcap", "s.parquet"]
+
+
+def test_a_step_id_beyond_int64_rejects_only_its_rows(log):
+    """Issue 9 #11: ``step_id = 1e300`` rejected the whole replay (``object`` dtype)."""
+    cols = {k: v.copy() for k, v in log.items()}
+    cols["step_id"] = cols["step_id"].astype(np.float64)
+    bad = slice(100, 110)
+    cols["step_id"][bad] = 1e300
+    res = replay(cols, CUR)
+    c = res.columns
+    assert res.internal_errors == 0 and c["step_id"].dtype == np.int64
+    assert c["f_input_fault"][bad].all() and (c["step_id"][bad] == -1).all()
+    ok = np.ones(len(cols["time"]), bool)
+    ok[bad] = False
+    clean = replay(log, CUR).columns
+    assert (c["step_id"][:100] == clean["step_id"][:100]).all()
+    assert not c["f_input_fault"][:100].any() and np.isfinite(c["odometry"]).all()
+    for k in ("f_theta_dot_cmd_lf", "f_theta_dot_cmd_rr"):
+        assert (c[k][bad] == 0).all() and np.isfinite(c[k]).all()
+
+
+def test_replay_streams_and_leaves_no_journal(tmp_path: Path, log):
+    from trctl.io.logs import journal_path
+
+    src = write_table(tmp_path / "s.csv", log)
+    for ext in (".parquet", ".mcap", ".csv"):
+        out = tmp_path / f"t{ext}"
+        r = CliRunner().invoke(main, ["replay", str(src), "--out", str(out)])
+        assert r.exit_code == 0, r.output
+        assert out.exists() and not journal_path(out).exists()
+        assert read_table(out).n_rows == len(log["time"])
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_replay_killed_at_random_moments_leaves_a_journal_trctl_info_reads(tmp_path: Path):
+    """Deliver 2 through the CLI: SIGKILL ``trctl replay`` at random moments; afterwards either the
+    output is complete (the kill came after the end) or its journal reads back with ``trctl info`` as
+    an exact prefix of the uninterrupted run's telemetry, and the input is untouched."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from trctl.io.logs import journal_path
+
+    big = synthetic_sensor_log(CUR, n=40_000, seed=1)
+    src = write_table(tmp_path / "big.parquet", big)
+    ref = replay({k: v[:2000] for k, v in big.items()}, CUR).columns
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(Path(__file__).parents[1] / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    rng = np.random.default_rng(3)
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "replay", str(src), "--out"]
+    for trial in range(3):
+        out = tmp_path / f"t{trial}.parquet"
+        proc = subprocess.Popen([*cmd, str(out)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 60
+        while not journal_path(out).exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)  # the journal appears once the input is read and the work begins
+        time.sleep(rng.uniform(0.2, 2.5))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        assert read_table(src).n_rows == 40_000
+        if out.exists():
+            assert read_table(out).n_rows == 40_000 and not journal_path(out).exists()
+            continue
+        r = CliRunner().invoke(main, ["info", str(journal_path(out)), "--json"])
+        assert r.exit_code == 0, r.output
+        t = read_table(journal_path(out))
+        n = min(t.n_rows, 2000)
+        for k in ("time", "f_theta_dot_cmd_lf", "odometry", "f_trctl_algorithm"):
+            np.testing.assert_array_equal(t.columns[k][:n], ref[k][:n], err_msg=k)
+        assert json.loads(r.output)["samples"] == t.n_rows

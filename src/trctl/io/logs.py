@@ -72,7 +72,7 @@ from typing import IO, Any
 import numpy as np
 
 from ..core.config import one_line
-from .files import OutputError, atomic_write, check_destination, commit_temp
+from .files import OutputError, atomic_write, check_destination, commit_temp, temp_path
 
 __all__ = [
     "FORMATS",
@@ -818,8 +818,7 @@ class TelemetryWriter:
                 f"{self.journal}: the journal of an interrupted run is in the way (read it with "
                 f"trctl info); move or delete it"
             )
-        fd = os.open(self.journal, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        self._f: IO[bytes] = os.fdopen(fd, "wb")
+        self._f: IO[bytes] | None = None  # the journal, made at the first write
         self._stream: _McapStream | None = None
         self._layout: _CdrLayout | None = None
         self._records: list[Any] = []  # rows not yet in the journal, tuples in column order
@@ -850,8 +849,23 @@ class TelemetryWriter:
         self._layout = _CdrLayout.of(names, dts)
         self._row = operator.itemgetter(*names) if len(names) > 1 else (lambda d: tuple(d[k] for k in names))
         self._columns_dt = list(zip(names, dts, strict=True))
-        self._stream = _McapStream(self._f, self._layout, self.metadata, self.topic, rows=None)
-        self._stream.sync()
+        # The journal is born complete (header, schema of the columns, metadata, fsynced) under a
+        # temporary name and linked into place, so a journal that exists always says what it holds.
+        fd, tmp = temp_path(self.journal)
+        self._f = os.fdopen(fd, "wb")
+        try:
+            self._stream = _McapStream(self._f, self._layout, self.metadata, self.topic, rows=None)
+            self._stream.sync()
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+            os.link(tmp, self.journal)  # unlike a rename, refuses to replace a journal made meanwhile
+        except FileExistsError:
+            self._f.close()
+            self._stream = None
+            raise OutputError(f"{self.journal}: another run made this journal meanwhile") from None
+        finally:
+            os.unlink(tmp)
 
     def write(self, data: Mapping[str, Any]) -> None:
         """Append one record (name -> scalar) or a block of rows (name -> equal-length 1-D arrays)."""
@@ -930,7 +944,7 @@ class TelemetryWriter:
         self.sync()
         if self._stream is None:  # nothing was written: an empty table
             self._start({})
-        assert self._stream is not None
+        assert self._stream is not None and self._f is not None
         self._stream.finish()
         self._f.close()
         self.closed = True
@@ -951,9 +965,8 @@ class TelemetryWriter:
             if self._stream is not None:
                 self._stream.finish()
         finally:
-            self._f.close()
-            if self._stream is None:  # nothing written: no journal worth keeping
-                os.unlink(self.journal)
+            if self._f is not None:
+                self._f.close()
 
     def __enter__(self) -> TelemetryWriter:
         return self
