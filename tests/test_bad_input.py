@@ -1,10 +1,11 @@
 """Bad input never gives NaN out: finite planar fallback with the affected wheels flagged (issue 2)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates
@@ -187,3 +188,234 @@ def test_terrain_json_is_strict(tmp_path):
         with pytest.raises(ValueError) as e:
             T.load(f)
         assert str(e.value).startswith(str(f)) and "\n" not in str(e.value)
+
+
+# ---------------------------------------------------------------------------------------- fuzzing
+FUZZ_N = 4096  # samples per example; 250 examples: 1,024,000 fuzzed sensor states
+_BAD_VALUES = np.array([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e-300, -1e-300, 3.0, -7.5, 1e6])
+
+
+def _fuzzed_state(rng: np.random.Generator, g: RoverGeometry, psi0: np.ndarray, p_bad: float) -> dict:
+    n = FUZZ_N
+    d = dict(
+        omega=rng.normal(0, 0.05, (n, 3)) * rng.choice([0.1, 1.0, 20.0], (n, 1)),
+        beta=rng.uniform(-1, 1, n) * g.beta_limit * rng.choice([0.5, 1.2], n),
+        beta_dot=rng.normal(0, 0.05, n) * rng.choice([0.1, 1.0, 50.0], n),
+        rho=rng.uniform(-1, 1, (n, 2)) * g.rho_limit * rng.choice([0.5, 1.1], (n, 1)),
+        rho_dot=rng.normal(0, 0.05, (n, 2)) * rng.choice([0.1, 1.0, 50.0], (n, 1)),
+        psi=psi0 + rng.normal(0, 0.02, (n, 6)) * rng.choice([0.0, 1.0, 100.0], (n, 1)),
+    )
+    for a in d.values():
+        flat = a.reshape(-1)
+        hit = rng.random(flat.size) < p_bad
+        flat[hit] = rng.choice(_BAD_VALUES, int(hit.sum()))
+    return d
+
+
+def _implausible(g: RoverGeometry, d: dict) -> np.ndarray:
+    """Samples with an input that no wheel can use (written from the user guide's table, independently
+    of ``trctl.contact.input_valid``): non-finite, an angle beyond its limit, a rate beyond the rover's
+    rate limit."""
+    with np.errstate(invalid="ignore"):
+        r = g.rate_limit
+        bad = ~(np.abs(d["omega"]) <= r).all(axis=1) | ~(np.abs(d["beta_dot"]) <= r)
+        bad |= ~(np.abs(d["beta"]) <= g.beta_limit)
+        bad |= ~(np.abs(d["rho"]) <= g.rho_limit).all(axis=1) | ~(np.abs(d["rho_dot"]) <= r).all(axis=1)
+        bad |= ~(np.abs(d["psi"]) < math.pi / 2).all(axis=1)
+    return bad
+
+
+@settings(max_examples=250, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    preset=st.sampled_from(["curiosity", "osr", "perseverance"]),
+    radius=st.one_of(st.just(math.inf), st.just(0.0), st.floats(0.05, 200.0), st.floats(-200.0, -0.05)),
+    direction=st.sampled_from([1, -1]),
+    p_bad=st.sampled_from([0.0, 0.001, 0.02, 0.3]),
+)
+def test_fuzzed_sensor_states_give_finite_capped_rates_and_flag_bad_input(seed, preset, radius, direction,
+                                                                          p_bad):  # fmt: skip
+    """Deliver 4 of issue 9: over a million fuzzed states through the batch core (``contact_angles`` +
+    ``wheel_rates``), every output finite and within the cap, and every sample with an unusable input
+    flagged (planar fallback, the planar rates)."""
+    g = RoverGeometry.preset(preset)
+    cmd = DriveCommand(radius, direction)
+    try:
+        p = planar_rates(g, cmd)
+    except ValueError:  # an ICR on a wheel centre: not a drivable command, rejected up front
+        return
+    rng = np.random.default_rng(seed)
+    d = _fuzzed_state(rng, g, np.asarray(p.psi, dtype=float), p_bad)
+    s = RoverState(**d)
+    ca = contact_angles(g, s, cmd)
+    w = wheel_rates(g, s, ca.eta, cmd)
+    assert np.isfinite(ca.eta).all() and np.isfinite(w.theta_dot).all()
+    assert (np.abs(w.theta_dot) <= g.theta_dot_max * (1 + 1e-12)).all()
+    for k in ("xdot", "zdot", "omega_z"):
+        v = getattr(w, k, None)
+        if v is not None:
+            assert np.isfinite(v).all(), k
+    bad = _implausible(g, d)
+    assert w.fallback[bad].all() and (ca.failed[bad].any(axis=1) | w.failed[bad].any(axis=1)).all()
+    np.testing.assert_array_equal(
+        w.theta_dot[w.fallback], np.broadcast_to(p.theta_dot, w.theta_dot[w.fallback].shape)
+    )
+    if p_bad == 0.3:
+        assert bad.mean() > 0.5  # the fuzz reaches the bad-input paths
+
+
+# ---------------------------------------------------------------------------------------- reader fuzz
+def _seed_files(tmp: Path) -> dict[str, Path]:
+    """One valid file per reader."""
+    import tomli_w
+
+    from trctl import terrain as T
+    from trctl.control.params import ControllerParams
+    from trctl.io.logs import write_table
+
+    rng = np.random.default_rng(0)
+    cols = {
+        "time": np.arange(40) / 8.0,
+        "x": rng.normal(size=40),
+        "k": np.arange(40),
+        "f": rng.random(40) < 0.5,
+    }
+    out = {
+        ext: write_table(tmp / f"seed{ext}", cols, metadata={"rover": "osr"})
+        for ext in (".csv", ".parquet", ".mcap")
+    }
+    out["plain.csv"] = tmp / "plain.csv"
+    out["plain.csv"].write_text("time,beta,ok\n0.0,0.1,true\n0.125,,false\n")
+    out["geometry"] = tmp / "geometry.toml"
+    RoverGeometry.preset("curiosity").save(out["geometry"])
+    out["params"] = tmp / "params.toml"
+    out["params"].write_text(tomli_w.dumps(ControllerParams().to_dict()))
+    out["terrain.toml"] = tmp / "terrain.toml"
+    out["terrain.toml"].write_text('[terrain]\nmake = "dome"\ngeometry = "curiosity"\n')
+    terrain = T.make("bump", geom=RoverGeometry.preset("curiosity"))
+    out["terrain.json"] = terrain.save(tmp / "terrain.json")
+    return out
+
+
+def _reader(kind: str):
+    from trctl import terrain as T
+    from trctl.control.params import ControllerParams
+    from trctl.io.logs import read_table
+
+    return {"geometry": RoverGeometry.load, "params": ControllerParams.load, "terrain.toml": T.load,
+            "terrain.json": T.load}.get(kind, read_table)  # fmt: skip
+
+
+@st.composite
+def _mutation(draw, size: int):
+    kind = draw(st.sampled_from(["truncate", "flip", "insert", "splice", "garbage"]))
+    if kind == "truncate":
+        return kind, draw(st.integers(0, max(size - 1, 0))), b""
+    if kind == "garbage":
+        return kind, 0, draw(st.binary(min_size=0, max_size=300))
+    pos = draw(st.integers(0, max(size - 1, 0)))
+    return kind, pos, draw(st.binary(min_size=1, max_size=16))
+
+
+def _mutate(data: bytes, m) -> bytes:
+    kind, pos, blob = m
+    if kind == "truncate":
+        return data[:pos]
+    if kind == "garbage":
+        return blob
+    if kind == "flip":
+        return data[:pos] + bytes(b ^ 0xFF for b in blob[: len(data) - pos]) + data[pos + len(blob) :]
+    if kind == "insert":
+        return data[:pos] + blob + data[pos:]
+    return data[:pos] + blob + data[pos + len(blob) :]
+
+
+_KINDS = [".csv", "plain.csv", ".parquet", ".mcap", "geometry", "params", "terrain.toml", "terrain.json"]
+
+
+@pytest.mark.parametrize("kind", _KINDS)
+def test_fuzzed_files_give_a_result_or_a_one_line_error_never_another_exception(tmp_path, kind):
+    """Deliver 4 of issue 9: a bounded fuzz of every file reader (CSV, Parquet, MCAP, geometry TOML,
+    params TOML, terrain TOML/JSON): truncated, flipped, inserted, spliced and random bytes give either
+    a result or ``LogError``/``ValueError`` with one line naming the file."""
+    from hypothesis import HealthCheck
+
+    seeds = _seed_files(tmp_path)
+    src = seeds[kind]
+    data = src.read_bytes()
+    read = _reader(kind)
+    target = tmp_path / (
+        "fuzz" + ("".join(src.suffixes) if kind not in ("terrain.toml", "terrain.json") else src.suffix)
+    )
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.lists(_mutation(len(data)), min_size=1, max_size=3))
+    def fuzz(ms):
+        b = data
+        for m in ms:
+            b = _mutate(b, m)
+        target.write_bytes(b)
+        try:
+            read(target)
+        except ValueError as e:  # LogError is a ValueError
+            msg = str(e)
+            assert "\n" not in msg and msg.startswith(str(target)), msg
+
+    fuzz()
+
+
+_json_values = st.recursive(
+    st.one_of(
+        st.booleans(), st.integers(-(10**400), 10**400), st.floats(allow_nan=False), st.text(max_size=8)
+    ),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+
+
+@pytest.mark.parametrize("kind", ["geometry", "params", "terrain.toml", "terrain.json"])
+def test_fuzzed_config_values_give_a_result_or_a_one_line_error(tmp_path, kind):
+    """Structured fuzz of the configuration readers: any key of a valid file given any TOML/JSON value
+    (wrong types, nested tables, 400-digit integers), or a key added, is a result or one line."""
+    import json
+
+    import tomli_w
+    from hypothesis import HealthCheck
+
+    seeds = _seed_files(tmp_path)
+    read = _reader(kind)
+    base = tomllib_or_json(seeds[kind])
+    inner = base.get("terrain", base) if kind.startswith("terrain") else base
+    tables = [inner] + [v for v in inner.values() if isinstance(v, dict)]
+    target = tmp_path / ("fz.json" if kind == "terrain.json" else "fz.toml")
+
+    @settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.data())
+    def fuzz(data):
+        doc = json.loads(json.dumps(base))  # a deep copy
+        t = doc.get("terrain", doc) if kind.startswith("terrain") else doc
+        table = data.draw(st.sampled_from([t] + [v for v in t.values() if isinstance(v, dict)]))
+        key = data.draw(st.sampled_from(sorted(table) + ["extra_key"]))
+        table[key] = data.draw(_json_values)
+        try:
+            text = json.dumps(doc) if kind == "terrain.json" else tomli_w.dumps(doc)
+        except (TypeError, ValueError):
+            return
+        target.write_text(text)
+        try:
+            read(target)
+        except ValueError as e:
+            msg = str(e)
+            assert "\n" not in msg and msg.startswith(str(target)), msg
+
+    assert tables
+    fuzz()
+
+
+def tomllib_or_json(p: Path) -> dict:
+    import json
+    import tomllib
+
+    return json.loads(p.read_text()) if p.suffix == ".json" else tomllib.loads(p.read_text())

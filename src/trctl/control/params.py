@@ -370,11 +370,13 @@ class ControllerParams:
     @classmethod
     def load(cls, path: str | Path) -> ControllerParams:
         """Load a parameter TOML file (module docstring); errors raise ``ValueError`` naming the file."""
-        from ..core.config import load_config
+        from ..core.config import load_config, reported
 
         p = Path(path)
         data = load_config(p, "parameter")
-        return cls.from_dict(data, source=str(p))
+        with reported(p, "parameter"):
+            return cls.from_dict(data, source=str(p))
+        raise AssertionError("unreachable")  # reported() re-raises; for type checkers
 
     def save(self, path: str | Path) -> None:
         import tomli_w

@@ -18,15 +18,16 @@ prefixes its errors with the same path.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ConfigError", "load_config", "one_line"]
+__all__ = ["ConfigError", "load_config", "one_line", "reported"]
 
 _MAX_FLOAT_INT = 2**1024  # the smallest integer that float() rejects (overflow), to within rounding
 
@@ -54,10 +55,26 @@ def _check_values(v: Any, where: str, path: Path, is_json: bool) -> None:
             raise ConfigError(f"{path}: {where or 'value'}: {v!r} is not a finite number (strict JSON)")
     elif isinstance(v, Mapping):
         for k, x in v.items():
-            _check_values(x, f"{where}.{k}" if where else str(k), path, is_json)
+            name = str(k) if str(k).isprintable() else json.dumps(str(k))
+            _check_values(x, f"{where}.{name}" if where else name, path, is_json)
     elif isinstance(v, list):
         for i, x in enumerate(v):
             _check_values(x, f"{where}[{i}]", path, is_json)
+
+
+@contextlib.contextmanager
+def reported(path: str | os.PathLike[str], what: str = "configuration") -> Iterator[None]:
+    """Turn whatever building an object from ``path``'s contents raises into the one error policy:
+    ``ConfigError``, one line, starting with the path. A value of the wrong type deep in a file
+    (``TypeError``, ``AttributeError``, ...) is the file's fault and is reported the same way."""
+    p = str(path)
+    try:
+        yield
+    except ValueError as e:
+        msg = one_line(e, limit=300)
+        raise ConfigError(msg if msg.startswith(p) else f"{p}: {msg}") from None
+    except (TypeError, AttributeError, KeyError, IndexError, OverflowError, RecursionError) as e:
+        raise ConfigError(f"{p}: bad {what} value ({type(e).__name__}: {one_line(e)})") from None
 
 
 def _reject_constant(name: str) -> float:

@@ -310,13 +310,15 @@ class RoverGeometry:
     @classmethod
     def load(cls, path: str | Path) -> RoverGeometry:
         """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table)."""
-        from .config import load_config
+        from .config import load_config, reported
 
         p = Path(path)
         data = load_config(p, "geometry")
         if "geometry" in data and isinstance(data["geometry"], dict) and len(data) == 1:
             data = data["geometry"]
-        return cls.from_dict(data, source=str(p))
+        with reported(p, "geometry"):
+            return cls.from_dict(data, source=str(p))
+        raise AssertionError("unreachable")  # reported() re-raises; for type checkers
 
     def save(self, path: str | Path) -> None:
         """Write as TOML (full float precision, so the identities survive a round trip)."""

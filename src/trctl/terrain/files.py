@@ -67,21 +67,26 @@ def _feature(d: Any) -> Feature:
 def load(path: str | Path) -> Terrain:
     """Load a terrain from TOML (``.toml``) or JSON. The file holds either a ``[terrain]`` table or
     its keys at top level; a named terrain may be given as ``{"make": "dome", ...params}`` (params as
-    for ``make``, with ``geometry`` a preset name)."""
-    from ..core.config import load_config
+    for ``make``, with ``geometry`` a preset name). Any fault of the file or of a value in it is a
+    ``ValueError`` of one line starting with the path (``trctl.core.config``)."""
+    from ..core.config import load_config, reported
 
     p = Path(path)
     data = load_config(p, "terrain", "toml" if p.suffix.lower() == ".toml" else "json")
-    if isinstance(data, dict) and isinstance(data.get("terrain"), dict) and len(data) == 1:
+    with reported(p, "terrain"):
+        return _build(data, str(p))
+    raise AssertionError("unreachable")  # reported() re-raises; for type checkers
+
+
+def _build(data: dict[str, Any], source: str) -> Terrain:
+    if isinstance(data.get("terrain"), dict) and len(data) == 1:
         data = data["terrain"]
-    if isinstance(data, dict) and "make" in data:
+    if "make" in data:
         from ..core.geometry import RoverGeometry
 
         kw = dict(data)
-        name = kw.pop("make")
-        try:
-            geom = RoverGeometry.preset(kw.pop("geometry", "curiosity"))
-            return make(name, geom=geom, **kw)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"{p}: {e}") from None
-    return from_dict(data, source=str(p))
+        name, preset = kw.pop("make"), kw.pop("geometry", "curiosity")
+        if not isinstance(name, str) or not isinstance(preset, str):
+            raise ValueError("make and geometry must be names (strings)")
+        return make(name, geom=RoverGeometry.preset(preset), **kw)
+    return from_dict(data, source=source)
