@@ -516,13 +516,15 @@ def test_info_json_is_strict_for_huge_odometry(tmp_path):
     assert d["distance_m"] is None
 
 
-def test_strict_json_replaces_non_finite_values_and_converts_numpy():
-    from trctl.io.files import strict_json
+def test_write_json_is_strict_and_atomic(tmp_path):
+    from trctl.io.files import write_json
 
-    obj = {"a": np.float64("nan"), "b": [np.inf, -np.inf, 1.5], "c": np.arange(3), "d": np.int64(7),
-           "e": (np.bool_(True), None), "f": Path("/x")}  # fmt: skip
-    assert json.loads(strict_json(obj)) == {"a": None, "b": [None, None, 1.5], "c": [0, 1, 2], "d": 7,
-                                            "e": [True, None], "f": "/x"}  # fmt: skip
+    p = write_json(tmp_path / "s.json", {"a": np.float64("nan"), "b": [np.inf, 1.5], "c": np.arange(2)})
+    assert json.loads(p.read_text(), parse_constant=lambda c: pytest.fail(c)) == {"a": None, "b": [None, 1.5],
+                                                                               "c": [0, 1]}  # fmt: skip
+    with pytest.raises(TypeError):
+        write_json(p, {"x": object()})
+    assert json.loads(p.read_text())["c"] == [0, 1] and [q.name for q in tmp_path.iterdir()] == ["s.json"]
 
 
 @pytest.mark.parametrize("variant", ["crlf", "bom", "bom+crlf"])
@@ -684,3 +686,81 @@ def test_sigkill_at_random_moments_loses_at_most_the_last_second(tmp_path):
             assert killed_at - started_at < 1.5 and list(c) == ["i", "wall", "x", "flag"]
         r = CliRunner().invoke(main, ["info", str(j)])
         assert r.exit_code == 0 and "recovered" in r.output
+
+
+# ---------------------------------------------------------------------------------------- verb outputs
+def _no_run(*a, **k):
+    raise AssertionError("the simulation ran before its destination was checked")
+
+
+@pytest.mark.parametrize(
+    "case", ["missing-folder", "unknown-ext", "unrelated-summary", "plot-is-out", "folder"]
+)
+def test_simulate_checks_every_destination_before_the_work(tmp_path, monkeypatch, case):
+    """Issue 9 #9: ``--out /nonexistent/x.parquet`` failed with a traceback after the whole simulation;
+    the ``.json`` summary overwrote any file of that name."""
+    import trctl.sim.scenarios as scenarios
+
+    monkeypatch.setattr(scenarios, "run_scenario", _no_run)
+    out = tmp_path / "x.parquet"
+    args = ["simulate", "--scenario", "dome-straight", "--out", str(out)]
+    if case == "missing-folder":
+        args[-1] = str(tmp_path / "nonexistent" / "x.parquet")
+    elif case == "unknown-ext":
+        args[-1] = str(tmp_path / "x.txt")
+    elif case == "unrelated-summary":
+        (tmp_path / "x.parquet.json").write_text('{"mine": 1}')
+    elif case == "plot-is-out":
+        args += ["--plot", str(out)]
+    else:
+        (tmp_path / "d.parquet").mkdir()
+        args[-1] = str(tmp_path / "d.parquet")
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code in (1, 2) and isinstance(r.exception, SystemExit), r.output
+    assert len([ln for ln in r.output.splitlines() if ln.startswith("Error")]) == 1, r.output
+    if case == "unrelated-summary":
+        assert (tmp_path / "x.parquet.json").read_text() == '{"mine": 1}' and not out.exists()
+
+
+def test_simulate_writes_atomically_a_summary_that_collides_with_nothing(tmp_path):
+    out = tmp_path / "x.npz"
+    mine = tmp_path / "x.json"
+    mine.write_text("my own notes")
+    args = ["simulate", "--scenario", "dome-straight", "--length-scale", "0.05", "--out", str(out)]
+    for _ in range(2):  # the second run replaces its own summary, as it may
+        r = CliRunner().invoke(main, args)
+        assert r.exit_code == 0, r.output
+    side = tmp_path / "x.npz.json"
+    d = json.loads(side.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert d["summary_of"] == "x.npz" and d["scenario"] == "dome-straight" and d["steps"]
+    assert mine.read_text() == "my own notes"
+    with np.load(out, allow_pickle=False) as z:
+        assert len(z.files) > 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.npz.json"]
+
+
+def test_simulate_killed_leaves_no_partial_output(tmp_path):
+    """Issue 9 #9: a killed ``simulate --out x.npz`` left a 0-byte file."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rng = np.random.default_rng(11)
+    out = tmp_path / "x.npz"
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "simulate", "--scenario",
+           "dome-straight", "--length-scale", "0.05", "--out", str(out)]  # fmt: skip
+    for _ in range(2):
+        proc = subprocess.Popen(cmd, env=_src_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.5, 4.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        visible = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+        if out.exists():  # the kill came after the telemetry was complete
+            with np.load(out, allow_pickle=False) as z:
+                assert len(z.files) > 3
+        else:
+            assert visible == []
+    r = CliRunner().invoke(main, cmd[3:])
+    assert r.exit_code == 0, r.output
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # stale temporaries removed

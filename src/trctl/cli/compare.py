@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
+
+from .options import output_folder
 
 __all__ = ["compare"]
 
@@ -30,7 +30,7 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
     """TRCTL off vs on on the physics testbed: Fig. 12 table, Figs 10-11 CDFs (PNG), JSON. With
     ``--algorithms`` the named rate laws side by side (same seeds), table and JSON."""
     from ..analysis.compare import format_table, plot_cdfs, run_comparison
-    from ..io.strict_json import dumps
+    from ..io.files import write_json
     from ..sim.scenarios import scenario_names
 
     if scenario not in scenario_names():
@@ -44,19 +44,15 @@ def compare(scenario: str, runs: int, plant: str, length_scale: float, out_dir: 
                 algorithm_options(a)
         except ValueError as e:
             raise click.ClickException(str(e)) from None
+        out = output_folder(out_dir, "algorithms.json")
         res = run_algorithms(scenario, names, runs, plant=plant, length_scale=length_scale)
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         click.echo(format_algorithms(res))
-        (out / "algorithms.json").write_text(
-            dumps({"scenario": scenario, "runs": runs, "results": res}, indent=1)
-        )
+        write_json(out / "algorithms.json", {"scenario": scenario, "runs": runs, "results": res})
         click.echo(f"wrote {out / 'algorithms.json'}")
         return
+    out = output_folder(out_dir, "comparison.json")
     c, off, on = run_comparison(scenario, runs, plant, length_scale)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     click.echo(format_table(c))
     pngs = plot_cdfs(off, on, out)
-    (out / "comparison.json").write_text(dumps(c.to_dict(), indent=1))
+    write_json(out / "comparison.json", c.to_dict())
     click.echo(f"wrote {out / 'comparison.json'}, " + ", ".join(str(p) for p in pngs))

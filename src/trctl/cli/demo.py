@@ -7,7 +7,7 @@ import math
 import click
 import numpy as np
 
-from .options import load_geometry, with_geometry
+from .options import load_geometry, output_folder, with_geometry
 
 __all__ = ["demo"]
 
@@ -70,21 +70,18 @@ def demo(preset: str, geometry_file: str | None, radius: float, quick: bool, run
 
     g = load_geometry(preset, geometry_file)
     if not quick:
-        from pathlib import Path
-
         from ..analysis.compare import format_table, plot_cdfs, run_comparison
-        from ..io import strict_json
+        from ..io.files import write_json
 
         if g.reversed:
             raise click.ClickException("the physics testbed does not support reversed rovers; use --quick")
         click.echo(f"complex terrain: 10 m arc over 18 rock tiles, {g.name} geometry, Scarecrow plant, "
                    f"{runs} run(s) each with TRCTL off and on")  # fmt: skip
+        out = output_folder(out_dir, "comparison.json")
         c, off, on = run_comparison("complex-terrain", runs, geom=g)
         click.echo(format_table(c))
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         plot_cdfs(off, on, out)
-        (out / "comparison.json").write_text(strict_json.dumps(c.to_dict(), indent=1))
+        write_json(out / "comparison.json", c.to_dict())
         click.echo(f"plots and JSON in {out}/")
         return
     cmd = DriveCommand(radius, 1)

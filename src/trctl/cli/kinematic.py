@@ -70,11 +70,17 @@ def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kin
     (``trctl.sim.kinematic_drive``)."""
     from .. import terrain as T
     from ..analysis.plots import fig7
+    from ..io.files import OutputError, atomic_path, check_destination
+    from ..io.logs import FORMATS
     from ..sim.kinematic import simulate
 
-    if plan_file is not None:
-        _drive_plan(plan_file, terrain_name, terrain_file, wheel, spacing, out)
-        return
+    try:  # before any work: outputs that cannot be written or would destroy an input are refused
+        if not out.lower().endswith(FORMATS):
+            raise OutputError(f"{out}: unknown log format; use {', '.join(FORMATS)}")
+        check_destination(out, [terrain_file, geometry_file], what="run table")
+        check_destination(png, [out, terrain_file, geometry_file], what="figure")
+    except OutputError as e:
+        raise click.ClickException(str(e)) from None
     g = load_geometry(preset, geometry_file)
     d = -1 if backward else 1
     cmd = {
@@ -91,7 +97,8 @@ def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kin
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     run.save(out)
-    fig7(run, png)
+    with atomic_path(png) as tmp:
+        fig7(run, tmp)
     err = run.approximation_error()
     ca, w = run.core_for_velocity()
     ok = run.smooth & ~run.lifted.any(axis=1)

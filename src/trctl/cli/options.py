@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
@@ -10,7 +11,7 @@ import click
 if TYPE_CHECKING:
     from ..core.geometry import RoverGeometry
 
-__all__ = ["load_geometry", "with_geometry", "PRESETS"]
+__all__ = ["load_geometry", "output_folder", "with_geometry", "PRESETS"]
 
 #: The geometry presets ``--rover`` offers (``trctl.RoverGeometry.preset``).
 PRESETS = ("curiosity", "perseverance", "osr")
@@ -36,3 +37,19 @@ def with_geometry(f: F) -> F:
     f = click.option("--rover", "preset", default="curiosity", show_default=True,
                      type=click.Choice(PRESETS), help="Geometry preset.")(f)  # fmt: skip
     return f
+
+
+def output_folder(out_dir: str, probe: str) -> Path:
+    """The output folder ``out_dir``, made and checked before any work: one ``Error:`` line if it cannot
+    be made or written, or if ``probe`` (a file the verb writes there) cannot be."""
+    from ..io.files import OutputError, check_destination
+
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        check_destination(out / probe)
+    except OSError as e:
+        raise click.ClickException(f"{out}: cannot make or write this folder ({e.strerror or e})") from None
+    except OutputError as e:
+        raise click.ClickException(str(e)) from None
+    return out

@@ -60,8 +60,8 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
     named ``OUT.json`` (``telemetry.parquet.json``; an existing file of that name that is not such a
     summary is never overwritten), and the sensor log the controller read (gyro, attitude, suspension,
-    steering, currents, steps; the schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
-    it reproduces the run's commands.
+    steering, currents, steps; the schema of ``trctl replay --help``, the controller parameters in its
+    metadata): ``trctl replay`` on it reproduces the run's commands.
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;

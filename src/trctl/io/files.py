@@ -11,19 +11,17 @@ Every file trctl writes goes through this module:
   named ``.NAME.trctl-PID-RANDOM.tmp``: a process killed mid-write (SIGKILL, power loss) leaves one
   behind, and the next write to the same destination removes those whose process is gone, so they
   never accumulate and are never mistaken for output.
-- ``strict_json(obj)`` is JSON as RFC 8259 has it: a non-finite float (NaN, +-inf) is ``null``,
-  numpy scalars and arrays become numbers and lists; ``write_json(path, obj)`` writes it atomically.
+- ``write_json(path, obj)`` writes strict JSON (``trctl.io.strict_json``, the one JSON encoder:
+  a non-finite float is ``null``) atomically.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
-import math
 import os
 import re
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
@@ -32,7 +30,6 @@ __all__ = [
     "atomic_write",
     "check_destination",
     "clean_stale_temps",
-    "strict_json",
     "write_json",
 ]
 
@@ -177,38 +174,12 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 # ---------------------------------------------------------------------------------------- strict JSON
-def _jsonable(v: Any) -> Any:
-    if v is None or isinstance(v, (str, bool)):
-        return v
-    if isinstance(v, int):
-        return v
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, Mapping):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    tolist = getattr(v, "tolist", None)  # numpy scalars and arrays
-    if callable(tolist):
-        return _jsonable(tolist())
-    if isinstance(v, os.PathLike):
-        return os.fspath(v)
-    try:
-        return _jsonable(float(v))
-    except (TypeError, ValueError):
-        return str(v)
-
-
-def strict_json(obj: Any, indent: int | None = None) -> str:
-    """``obj`` as strict JSON text: non-finite floats as ``null``, numpy values as numbers and lists,
-    paths as strings, other objects through ``float`` or ``str``; never ``NaN`` or ``Infinity``.
-    ``indent`` as for ``json.dumps``."""
-    return json.dumps(_jsonable(obj), indent=indent, allow_nan=False, ensure_ascii=False)
-
-
 def write_json(path: str | os.PathLike[str], obj: Any, indent: int | None = 1) -> Path:
-    """Write ``strict_json(obj)`` (and a final newline) to ``path`` atomically; returns the path."""
-    text = strict_json(obj, indent=indent) + "\n"
+    """Write ``obj`` as strict JSON (``trctl.io.strict_json.dumps``: non-finite numbers ``null``) and a
+    final newline to ``path`` atomically; returns the path."""
+    from .strict_json import dumps
+
+    text = dumps(obj, indent=indent) + "\n"
     with atomic_write(path) as f:
         f.write(text.encode())
     return Path(path)
