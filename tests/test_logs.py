@@ -736,7 +736,7 @@ def test_simulate_writes_atomically_a_summary_that_collides_with_nothing(tmp_pat
     assert mine.read_text() == "my own notes"
     with np.load(out, allow_pickle=False) as z:
         assert len(z.files) > 3
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.npz.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.npz.json", "x.sensors.parquet"]
 
 
 def test_simulate_killed_leaves_no_partial_output(tmp_path):

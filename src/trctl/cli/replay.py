@@ -73,7 +73,7 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
     import json
 
     from ..io.files import OutputError, check_destination
-    from ..io.logs import FORMATS, LogError, TelemetryWriter, read_table
+    from ..io.logs import FORMATS, LogError, TelemetryWriter, is_trctl_mcap, read_table
     from ..io.ros import add_joint_commands, is_ros_bag, load_ros_map, read_bag
 
     try:  # before any work: an output that would destroy an input, or cannot be written, is refused
@@ -94,7 +94,7 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
         raise click.ClickException(str(e)) from None
     params_note = ""
     try:
-        if Path(input_path).is_dir() or is_ros_bag(input_path):
+        if Path(input_path).is_dir() or (is_ros_bag(input_path) and not is_trctl_mcap(input_path)):
             columns, in_meta = read_bag(input_path, ros_map)
         else:
             if topic is None and input_path.lower().endswith(".mcap"):

@@ -80,6 +80,7 @@ __all__ = [
     "Table",
     "TelemetryWriter",
     "compressed_size",
+    "is_trctl_mcap",
     "journal_path",
     "read_table",
     "write_table",
@@ -507,7 +508,7 @@ class _McapStream:
         self.f, self.layout, self.n = f, layout, 0
         self._prev_time = 0
         self.w = Writer(f, compression=CompressionType.LZ4, chunk_size=4 * 1024 * 1024)
-        self.w.start(profile="ros2", library=f"trctl {VERSION}")
+        self.w.start(profile="", library=f"trctl {VERSION}")
         sid = self.w.register_schema(_SCHEMA_NAME, "ros2msg", layout.schema_text().encode())
         self.cid = self.w.register_channel(topic, "cdr", sid)
         self.w.add_metadata(_MCAP_META, metadata)
@@ -738,6 +739,28 @@ def write_table(
     with atomic_write(p) as f:
         _WRITERS[ext](f, cols, md, topic)
     return p
+
+
+def is_trctl_mcap(path: str | os.PathLike[str]) -> bool:
+    """True if ``path`` is an MCAP file written by trctl (``write_table`` or ``TelemetryWriter``): its
+    ``trctl.format`` metadata record, written before any message, is there. A ROS 2 bag in MCAP uses
+    the same ``ros2msg``/``cdr`` encodings, so this tells the two apart cheaply (the first records only)."""
+    from mcap.records import Chunk, Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    p = Path(path)
+    if p.suffix.lower() != ".mcap" or not p.is_file():
+        return False
+    try:
+        with p.open("rb") as fh:
+            for i, rec in enumerate(StreamReader(fh, emit_chunks=True, record_size_limit=2**26).records):
+                if isinstance(rec, Metadata) and rec.name == _MCAP_FORMAT:
+                    return True
+                if isinstance(rec, (Chunk, Message)) or i > 16:
+                    return False
+    except Exception:  # a damaged file: read_table reports it
+        return False
+    return False
 
 
 def journal_path(path: str | os.PathLike[str]) -> Path:
