@@ -383,7 +383,7 @@ _ROS_NAME = re.compile(r"(?!.*__)(?!.*_$)[a-z][a-z0-9_]*")
 _CDR_HEADER = b"\x00\x01\x00\x00"  # ROS 2 CDR, little-endian (encapsulation kind 1)
 _CDR_FORMAT = "cdr-flat-1"
 _ROS_TYPE = {"f": "float64", "i": "int64", "b": "bool"}
-_NP_CDR = {"f": "<f8", "i": "<i8", "b": "u1"}
+_NP_CDR = {"f": "<f8", "i": "<i8", "b": "?"}  # numpy's bool is one byte, 0 or 1: CDR's boolean
 _SCHEMA_NAME = "trctl_msgs/msg/Row"
 _JOURNAL_SUFFIX = ".partial.mcap"
 
@@ -453,27 +453,50 @@ class _CdrLayout:
             d["rows"] = str(rows)
         return d
 
-    def encode(self, cols: Mapping[str, np.ndarray], n: int) -> bytes:
-        rec = np.empty(n, dtype=self.record)
-        rec["_cdr"] = np.frombuffer(_CDR_HEADER, dtype="V4")[0]
+    @property
+    def data(self) -> np.dtype:
+        """The record dtype without the encapsulation header: the fields at their CDR offsets."""
+        fields = self.record.fields
+        assert fields is not None
+        spec: Any = {
+            "names": self.ros,
+            "formats": [fields[r][0] for r in self.ros],
+            "offsets": [fields[r][1] for r in self.ros],
+            "itemsize": self.record.itemsize,
+        }
+        return np.dtype(spec)
+
+    def _with_header(self, rec: np.ndarray) -> np.ndarray:
+        out = rec.view(self.record)
+        out["_cdr"] = np.frombuffer(_CDR_HEADER, dtype="V4")[0]
+        return out
+
+    def encode(self, cols: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+        """Columns as ``n`` CDR messages: a record array whose bytes are the messages back to back."""
+        rec = np.zeros(n, dtype=self.data)
         for name, ros in zip(self.names, self.ros, strict=True):
             rec[ros] = _encode_cdr(name, cols[name])
-        return rec.tobytes()
+        return self._with_header(rec)
+
+    def encode_rows(self, rows: list[Any]) -> np.ndarray:
+        """Tuples in column order as CDR messages (one C-level conversion for the whole block)."""
+        rec = np.zeros(len(rows), dtype=self.data)
+        rec[:] = rows
+        return self._with_header(rec)
+
+    def columns(self, rec: np.ndarray) -> dict[str, np.ndarray]:
+        """Record arrays back to contiguous columns."""
+        return {name: np.ascontiguousarray(rec[ros], dtype=dt)
+                for name, ros, dt in zip(self.names, self.ros, self.dtypes, strict=True)}  # fmt: skip
 
     def decode(self, data: bytes, path: Path) -> dict[str, np.ndarray]:
         rec = np.frombuffer(data, dtype=self.record)
         if rec.size and not (rec["_cdr"] == np.frombuffer(_CDR_HEADER, dtype="V4")[0]).all():
             raise LogError(f"{path}: a message is not little-endian ROS 2 CDR")
-        cols: dict[str, np.ndarray] = {}
         for name, ros, dt in zip(self.names, self.ros, self.dtypes, strict=True):
-            a = rec[ros]
-            if dt.kind == "b":
-                if (a > 1).any():
-                    raise LogError(f"{path}: field {name}: a boolean byte other than 0 or 1")
-                cols[name] = a.astype(np.bool_)
-            else:
-                cols[name] = np.ascontiguousarray(a, dtype=dt)
-        return cols
+            if dt.kind == "b" and (rec[ros].view(np.uint8) > 1).any():
+                raise LogError(f"{path}: field {name}: a boolean byte other than 0 or 1")
+        return self.columns(rec)
 
 
 def _encode_cdr(name: str, a: np.ndarray) -> np.ndarray:
@@ -514,16 +537,23 @@ class _McapStream:
         self.w.add_metadata(_MCAP_META, metadata)
         self.w.add_metadata(_MCAP_FORMAT, layout.format_record(rows))
 
-    def add(self, cols: Mapping[str, np.ndarray], n: int) -> None:
+    def add(self, rec: np.ndarray) -> None:
+        """Append a record array (``_CdrLayout.encode``): one message per row."""
+        n = len(rec)
         if n == 0:
             return
-        buf = self.layout.encode(cols, n)
+        buf = rec.tobytes()
         size = self.layout.record.itemsize
-        times = _log_times(cols, n, self.n, self._prev_time).tolist()
+        t = (
+            {"time": rec[self.layout.ros[self.layout.names.index("time")]]}
+            if "time" in self.layout.names
+            else {}
+        )
+        times = _log_times(t, n, self.n, self._prev_time).tolist()
         add, cid, seq = self.w.add_message, self.cid, self.n
         for i in range(n):
-            t = times[i]
-            add(cid, log_time=t, data=buf[i * size : (i + 1) * size], publish_time=t, sequence=seq + i)
+            ti = times[i]
+            add(cid, log_time=ti, data=buf[i * size : (i + 1) * size], publish_time=ti, sequence=seq + i)
         self.n += n
         self._prev_time = times[-1]
 
@@ -541,7 +571,7 @@ def _write_mcap(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str, s
     n = len(next(iter(cols.values()))) if cols else 0
     layout = _CdrLayout.of(list(cols), [a.dtype for a in cols.values()])
     m = _McapStream(f, layout, metadata, topic, rows=n)
-    m.add(cols, n)
+    m.add(layout.encode(cols, n))
     m.finish()
 
 
@@ -846,9 +876,8 @@ class TelemetryWriter:
         self._layout: _CdrLayout | None = None
         self._records: list[Any] = []  # rows not yet in the journal, tuples in column order
         self._row: Callable[[Mapping[str, Any]], Any] = tuple
-        self._columns_dt: list[tuple[str, np.dtype]] = []
-        self._blocks: list[dict[str, np.ndarray]] = []
-        self._keep: list[dict[str, np.ndarray]] = []  # everything, for a non-MCAP destination
+        self._blocks: list[np.ndarray] = []  # CDR record arrays not yet in the journal
+        self._keep: list[np.ndarray] = []  # everything, for a non-MCAP destination
         self._last_sync = time.monotonic()
         self.rows = 0
         self.closed = False
@@ -871,7 +900,6 @@ class TelemetryWriter:
         _check_columns({k: np.zeros(0, dtype=d) for k, d in zip(names, dts, strict=True)})
         self._layout = _CdrLayout.of(names, dts)
         self._row = operator.itemgetter(*names) if len(names) > 1 else (lambda d: tuple(d[k] for k in names))
-        self._columns_dt = list(zip(names, dts, strict=True))
         # The journal is born complete (header, schema of the columns, metadata, fsynced) under a
         # temporary name and linked into place, so a journal that exists always says what it holds.
         fd, tmp = temp_path(self.journal)
@@ -909,7 +937,8 @@ class TelemetryWriter:
                     k: np.asarray(data[k], dtype=dt)
                     for k, dt in zip(layout.names, layout.dtypes, strict=True)
                 }
-                self._blocks.append(_check_columns(block))
+                n = len(_check_columns(block)[layout.names[0]])
+                self._blocks.append(layout.encode(block, n))
         except KeyError:
             missing = sorted(set(layout.names) - set(data))
             extra = sorted(set(data) - set(layout.names))
@@ -923,26 +952,23 @@ class TelemetryWriter:
         if not self._records or self._layout is None:
             return
         recs, self._records = self._records, []
-        by_col = zip(*recs, strict=True) if self._layout.names else ()
+        if not self._layout.names:
+            return
         try:
-            block = {k: np.array(v, dtype=dt) for (k, dt), v in zip(self._columns_dt, by_col, strict=True)}
+            self._blocks.append(self._layout.encode_rows(recs))
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(
                 f"{self.path}: a record value does not fit its column ({_one_line(e)})"
             ) from None
-        if not self._layout.names:
-            return
-        self._blocks.append(block)
 
     def sync(self) -> None:
         """Write the rows so far to the journal as one chunk, flush and fsync it."""
         self._flush_records()
         assert self._stream is not None or not self._blocks
         for b in self._blocks:
-            n = len(next(iter(b.values()))) if b else 0
             if self._stream is not None:
-                self._stream.add(b, n)
-            self.rows += n
+                self._stream.add(b)
+            self.rows += len(b)
             if self._ext != ".mcap":
                 self._keep.append(b)
         self._blocks = []
@@ -957,8 +983,8 @@ class TelemetryWriter:
         if self._layout is None:
             return {}
         parts = self._keep + self._blocks
-        return {k: np.concatenate([b[k] for b in parts]) if parts else np.zeros(0, dtype=dt)
-                for k, dt in zip(self._layout.names, self._layout.dtypes, strict=True)}  # fmt: skip
+        rec = np.concatenate(parts) if parts else np.zeros(0, dtype=self._layout.record)
+        return self._layout.columns(rec)
 
     def close(self) -> Path:
         """Finish: ``path`` written atomically, the journal removed. Returns ``path``."""
