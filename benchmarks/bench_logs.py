@@ -1,8 +1,9 @@
 """Log I/O speed and size for one hour of 8 Hz telemetry (28,800 records of every ``FIELDS`` column).
 
 Run on demand: ``python benchmarks/bench_logs.py [--rows N] [--repeat K] [--baseline REV]``. Prints
-write/read seconds (best of K), write rows/s and file size per format, each as a ratio to
-``numpy.savez`` of the same columns measured in the same run; ``--baseline REV`` also times
+write/read seconds (best of K), write rows/s by wall-clock and by CPU time (``process_time``, which a
+busy shared machine distorts least) and file size per format, as ratios to ``numpy.savez`` of the same
+columns measured in the same run (the write ratio on CPU time); ``--baseline REV`` also times
 ``trctl/io/logs.py`` of git revision REV (e.g. ``main``) on the same columns, same run (the MCAP
 writer before the CDR encoding wrote one JSON text per row). Then the streaming ``TelemetryWriter``
 (one record per call, as replay feeds it, and whole blocks) and the zstd Parquet size per metre
@@ -43,12 +44,18 @@ def _table(n: int) -> dict[str, np.ndarray]:
     return cols
 
 
+_CPU: list[float] = []  # the CPU seconds of the last _best, beside its wall-clock seconds
+
+
 def _best(fn, repeat: int) -> float:
-    best = np.inf
+    """Best wall-clock seconds of ``repeat`` runs; the best CPU seconds (``time.process_time``: the
+    figure that a machine shared with other jobs distorts least) go to ``_CPU``."""
+    best, cpu = np.inf, np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+    _CPU[:] = [cpu]
     return float(best)
 
 
@@ -85,17 +92,19 @@ def main() -> None:
         s0 = os.path.getsize(base)
         print(f"{n} rows x {len(cols)} columns, best of {k}; baseline numpy.savez: write {w0:.3f} s "
               f"({n / w0:,.0f} rows/s), read {r0:.3f} s, {s0 / 1e6:.2f} MB")  # fmt: skip
-        print(f"{'format':>18} {'write s':>8} {'rows/s':>9} {'x base':>7} {'read s':>8} {'x base':>7} "
-              f"{'MB':>7} {'x base':>7}")  # fmt: skip
+        c0 = _best(lambda: np.savez(base, **cols), k) and _CPU[0]
+        print(f"{'format':>18} {'write s':>8} {'rows/s':>9} {'CPU rows/s':>11} {'x base':>7} {'read s':>8} "
+              f"{'x base':>7} {'MB':>7} {'x base':>7}")  # fmt: skip
         mods = [("", logs)] + ([(f" ({args.baseline})", base_mod)] if base_mod else [])
         for ext in logs.FORMATS:
             for tag, mod in mods:
                 p = Path(d) / f"run{ext}"
                 w = _best(lambda p=p, mod=mod: mod.write_table(p, cols), k)
+                wc = _CPU[0]
                 r = _best(lambda p=p, mod=mod: mod.read_table(p), k)
                 s = os.path.getsize(p)
-                print(f"{ext + tag:>18} {w:8.3f} {n / w:9,.0f} {w / w0:7.1f} {r:8.3f} {r / r0:7.1f} "
-                      f"{s / 1e6:7.2f} {s / s0:7.2f}")  # fmt: skip
+                print(f"{ext + tag:>18} {w:8.3f} {n / w:9,.0f} {n / wc:11,.0f} {wc / c0:7.1f} {r:8.3f} "
+                      f"{r / r0:7.1f} {s / 1e6:7.2f} {s / s0:7.2f}")  # fmt: skip
         recs = [{name: a[i].item() for name, a in cols.items()} for i in range(min(n, 20_000))]
         for ext in (".mcap", ".parquet"):
             p = Path(d) / f"stream{ext}"
@@ -112,9 +121,13 @@ def main() -> None:
                     for s in range(0, n, 800):
                         tw.write({name: a[s : s + 800] for name, a in cols.items()})
 
-            wr, wb = _best(per_record, k), _best(blocks, k)
-            print(f"TelemetryWriter{ext}: {len(recs) / wr:,.0f} records/s one record a call, "
-                  f"{n / wb:,.0f} rows/s in blocks of 800 (a flush and fsync a second)")  # fmt: skip
+            wr = _best(per_record, k)
+            wrc = _CPU[0]
+            wb = _best(blocks, k)
+            wbc = _CPU[0]
+            print(f"TelemetryWriter{ext}: {len(recs) / wr:,.0f} records/s ({len(recs) / wrc:,.0f} CPU) "
+                  f"one record a call, {n / wb:,.0f} rows/s ({n / wbc:,.0f}) in blocks of 800 (a flush "
+                  f"and fsync a second)")  # fmt: skip
     dist = float(cols["odometry"][-1] - cols["odometry"][0])
     size = logs.compressed_size(cols)
     print(f"compressed_size {size} B over {dist:.1f} m: {size * 8e-6 / dist:.3f} Mbit/m "
