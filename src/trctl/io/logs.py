@@ -64,7 +64,7 @@ import operator
 import os
 import re
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -73,6 +73,7 @@ import numpy as np
 
 from ..core.config import one_line
 from .files import OutputError, atomic_write, check_destination, commit_temp, temp_path
+from .telemetry import TelemetryRecord
 
 __all__ = [
     "FORMATS",
@@ -478,9 +479,24 @@ class _CdrLayout:
             rec[ros] = _encode_cdr(name, cols[name])
         return self._with_header(rec)
 
-    def encode_rows(self, rows: list[Any]) -> np.ndarray:
-        """Tuples in column order as CDR messages (one C-level conversion for the whole block)."""
-        rec = np.zeros(len(rows), dtype=self.data)
+    def row_dtype(self, order: Sequence[str]) -> np.dtype:
+        """The data dtype with its fields listed in ``order`` (column names, every one once): a tuple of
+        values in that order assigns straight to the CDR positions."""
+        fields = self.record.fields
+        assert fields is not None
+        ros = dict(zip(self.names, self.ros, strict=True))
+        spec: Any = {
+            "names": [ros[n] for n in order],
+            "formats": [fields[ros[n]][0] for n in order],
+            "offsets": [fields[ros[n]][1] for n in order],
+            "itemsize": self.record.itemsize,
+        }
+        return np.dtype(spec)
+
+    def encode_rows(self, rows: list[Any], row_dtype: np.dtype) -> np.ndarray:
+        """Tuples of values in ``row_dtype``'s field order as CDR messages (one C-level conversion for
+        the whole block)."""
+        rec = np.zeros(len(rows), dtype=row_dtype)
         rec[:] = rows
         return self._with_header(rec)
 
@@ -876,6 +892,8 @@ class TelemetryWriter:
         self._layout: _CdrLayout | None = None
         self._records: list[Any] = []  # rows not yet in the journal, tuples in column order
         self._row: Callable[[Mapping[str, Any]], Any] = tuple
+        self._row_dtype: np.dtype = np.dtype([])
+        self._fast: Any = None  # the TelemetryRecord layout of the first record, if it was one
         self._blocks: list[np.ndarray] = []  # CDR record arrays not yet in the journal
         self._keep: list[np.ndarray] = []  # everything, for a non-MCAP destination
         self._last_sync = time.monotonic()
@@ -899,7 +917,14 @@ class TelemetryWriter:
                 dts.append(_DTYPES["bool" if kind == "b" else "int64" if kind in "iu" else "float64"])
         _check_columns({k: np.zeros(0, dtype=d) for k, d in zip(names, dts, strict=True)})
         self._layout = _CdrLayout.of(names, dts)
-        self._row = operator.itemgetter(*names) if len(names) > 1 else (lambda d: tuple(d[k] for k in names))
+        # A record of the controller (TelemetryRecord) holds its values as one tuple in its layout's
+        # order: rows are kept in that order, so keeping one costs a reference, not 100 look-ups.
+        order = names
+        if isinstance(first, TelemetryRecord) and set(first.layout.names) == set(names):
+            order = list(first.layout.names)
+            self._fast = first.layout
+        self._row_dtype = self._layout.row_dtype(order)
+        self._row = operator.itemgetter(*order) if len(order) > 1 else (lambda d: tuple(d[k] for k in order))
         # The journal is born complete (header, schema of the columns, metadata, fsynced) under a
         # temporary name and linked into place, so a journal that exists always says what it holds.
         fd, tmp = temp_path(self.journal)
@@ -929,8 +954,10 @@ class TelemetryWriter:
         try:
             if len(data) != len(layout.names):
                 raise KeyError
-            if not layout.names or isinstance(data[layout.names[0]], _SCALARS):
-                self._records.append(self._row(data))  # a tuple in column order: cheap to keep
+            if self._fast is not None and getattr(data, "layout", None) is self._fast:
+                self._records.append(data.values_)  # type: ignore[attr-defined]
+            elif not layout.names or isinstance(data[layout.names[0]], _SCALARS):
+                self._records.append(self._row(data))  # a tuple in row order: cheap to keep
             else:
                 self._flush_records()
                 block = {
@@ -955,7 +982,7 @@ class TelemetryWriter:
         if not self._layout.names:
             return
         try:
-            self._blocks.append(self._layout.encode_rows(recs))
+            self._blocks.append(self._layout.encode_rows(recs, self._row_dtype))
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(
                 f"{self.path}: a record value does not fit its column ({_one_line(e)})"
