@@ -585,9 +585,10 @@ def test_a_killed_write_leaves_a_hidden_temp_file_that_the_next_write_removes(tm
     left = [q.name for q in tmp_path.iterdir()]
     assert len(left) == 1 and left[0].startswith(".run.parquet.trctl-") and left[0].endswith(".tmp")
     assert not p.exists()
-    (tmp_path / ".run.parquet.trctl-1-keep.tmp.txt").write_text("not a temp of ours: other suffix, pid 1")
+    other_host = ".run.parquet.trctl-otherhost_999999-abc.tmp"  # another host's writer may be alive
+    (tmp_path / other_host).write_text("")
     logs.write_table(p, {"a": np.ones(2)})
-    assert sorted(q.name for q in tmp_path.iterdir()) == [".run.parquet.trctl-1-keep.tmp.txt", "run.parquet"]
+    assert sorted(q.name for q in tmp_path.iterdir()) == [other_host, "run.parquet"]
 
 
 # ---------------------------------------------------------------------------------------- streaming
@@ -736,7 +737,12 @@ def test_simulate_writes_atomically_a_summary_that_collides_with_nothing(tmp_pat
     assert mine.read_text() == "my own notes"
     with np.load(out, allow_pickle=False) as z:
         assert len(z.files) > 3
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.npz.json", "x.sensors.parquet"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "x.json",
+        "x.npz",
+        "x.npz.json",
+        "x.sensors.parquet",
+    ]
 
 
 def test_simulate_killed_leaves_no_partial_output(tmp_path):

@@ -8,9 +8,10 @@ Every file trctl writes goes through this module:
 - ``atomic_write(path)`` yields a binary file object on a temporary file in the destination's folder
   and renames it over ``path`` (``os.replace``) only once it is complete and fsynced; on any error
   the temporary file is removed and an existing ``path`` is untouched. Temporary files are hidden and
-  named ``.NAME.trctl-PID-RANDOM.tmp``: a process killed mid-write (SIGKILL, power loss) leaves one
-  behind, and the next write to the same destination removes those whose process is gone, so they
-  never accumulate and are never mistaken for output.
+  named ``.NAME.trctl-HOST_PID-RANDOM.tmp``: a process killed mid-write (SIGKILL, power loss) leaves
+  one behind, and the next write to the same destination from the same host removes those whose
+  process is gone (a shared folder's temporary files of other hosts are left alone), so they never
+  accumulate and are never mistaken for output.
 - ``write_json(path, obj)`` writes strict JSON (``trctl.io.strict_json``, the one JSON encoder:
   a non-finite float is ``null``) atomically.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import socket
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -33,7 +35,11 @@ __all__ = [
     "write_json",
 ]
 
-_TMP_RE = re.compile(r"\.trctl-(\d+)-[A-Za-z0-9_]+\.tmp(\.[A-Za-z0-9]+)?$")
+_TMP_RE = re.compile(r"\.trctl-([A-Za-z0-9]*)_(\d+)-[A-Za-z0-9_]+\.tmp(\.[A-Za-z0-9]+)?$")
+
+
+def _host() -> str:
+    return re.sub(r"[^A-Za-z0-9]", "", socket.gethostname())[:32]
 
 
 class OutputError(ValueError):
@@ -105,7 +111,9 @@ def clean_stale_temps(path: str | os.PathLike[str]) -> list[Path]:
         if not e.name.startswith(prefix):
             continue
         m = _TMP_RE.search(e.name)
-        if m is None or e.name[: m.start()] != f".{p.name}" or _pid_alive(int(m.group(1))):
+        if m is None or e.name[: m.start()] != f".{p.name}" or m.group(1) != _host():
+            continue
+        if _pid_alive(int(m.group(2))):
             continue
         with contextlib.suppress(OSError):
             os.unlink(e.path)
@@ -120,7 +128,7 @@ def temp_path(path: str | os.PathLike[str], keep_suffix: bool = False) -> tuple[
     parent = p.parent if str(p.parent) else Path(".")
     clean_stale_temps(p)
     suffix = ".tmp" + (p.suffix if keep_suffix else "")
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.trctl-{os.getpid()}-", suffix=suffix, dir=parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.trctl-{_host()}_{os.getpid()}-", suffix=suffix, dir=parent)
     return fd, Path(tmp)
 
 
