@@ -710,7 +710,7 @@ def test_simulate_checks_every_destination_before_the_work(tmp_path, monkeypatch
     elif case == "unknown-ext":
         args[-1] = str(tmp_path / "x.txt")
     elif case == "unrelated-summary":
-        (tmp_path / "x.parquet.json").write_text('{"mine": 1}')
+        (tmp_path / "x.json").write_text('{"mine": 1}')
     elif case == "plot-is-out":
         args += ["--plot", str(out)]
     else:
@@ -720,29 +720,25 @@ def test_simulate_checks_every_destination_before_the_work(tmp_path, monkeypatch
     assert r.exit_code in (1, 2) and isinstance(r.exception, SystemExit), r.output
     assert len([ln for ln in r.output.splitlines() if ln.startswith("Error")]) == 1, r.output
     if case == "unrelated-summary":
-        assert (tmp_path / "x.parquet.json").read_text() == '{"mine": 1}' and not out.exists()
+        assert (tmp_path / "x.json").read_text() == '{"mine": 1}' and not out.exists()
 
 
-def test_simulate_writes_atomically_a_summary_that_collides_with_nothing(tmp_path):
+def test_simulate_writes_atomically_a_summary_that_overwrites_no_unrelated_file(tmp_path):
     out = tmp_path / "x.npz"
-    mine = tmp_path / "x.json"
-    mine.write_text("my own notes")
     args = ["simulate", "--scenario", "dome-straight", "--length-scale", "0.05", "--out", str(out)]
     for _ in range(2):  # the second run replaces its own summary, as it may
         r = CliRunner().invoke(main, args)
         assert r.exit_code == 0, r.output
-    side = tmp_path / "x.npz.json"
+    side = tmp_path / "x.json"
     d = json.loads(side.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert d["summary_of"] == "x.npz" and d["scenario"] == "dome-straight" and d["steps"]
-    assert mine.read_text() == "my own notes"
     with np.load(out, allow_pickle=False) as z:
         assert len(z.files) > 3
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "x.json",
-        "x.npz",
-        "x.npz.json",
-        "x.sensors.parquet",
-    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.sensors.parquet"]
+    before = side.read_text()  # another output of the same stem would overwrite x.npz's summary
+    r = CliRunner().invoke(main, [*args[:-1], str(tmp_path / "x.parquet")])
+    assert r.exit_code == 1 and "not the trctl simulate summary of x.parquet" in r.output
+    assert side.read_text() == before and not (tmp_path / "x.parquet").exists()
 
 
 def test_simulate_killed_leaves_no_partial_output(tmp_path):

@@ -77,10 +77,14 @@ def kinematic(preset, geometry_file, terrain_name, terrain_file, wheel, path_kin
     try:  # before any work: outputs that cannot be written or would destroy an input are refused
         if not out.lower().endswith(FORMATS):
             raise OutputError(f"{out}: unknown log format; use {', '.join(FORMATS)}")
-        check_destination(out, [terrain_file, geometry_file], what="run table")
-        check_destination(png, [out, terrain_file, geometry_file], what="figure")
+        check_destination(out, [terrain_file, geometry_file, plan_file], what="run table")
+        if plan_file is None:
+            check_destination(png, [out, terrain_file, geometry_file], what="figure")
     except OutputError as e:
         raise click.ClickException(str(e)) from None
+    if plan_file is not None:
+        _drive_plan(plan_file, terrain_name, terrain_file, wheel, spacing, out)
+        return
     g = load_geometry(preset, geometry_file)
     d = -1 if backward else 1
     cmd = {

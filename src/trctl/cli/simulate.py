@@ -13,18 +13,20 @@ __all__ = ["simulate", "sidecar_path"]
 
 
 def sidecar_path(out: Path) -> Path:
-    """The JSON step summary beside ``out``: ``OUT.json`` with ``out``'s whole name kept
-    (``telemetry.parquet.json``), so it cannot be another output's file or a user's ``telemetry.json``."""
-    return out.with_name(out.name + ".json")
+    """The JSON step summary beside ``out``: ``out`` with the suffix ``.json`` (``telemetry.json``)."""
+    return out.with_suffix(".json")
 
 
-def _is_sidecar(p: Path) -> bool:
-    """Whether ``p`` is a summary written by ``trctl simulate`` (safe to replace)."""
+def _replaceable_sidecar(p: Path, out: Path) -> bool:
+    """Whether the existing ``p`` is a summary that ``trctl simulate`` wrote for ``out`` (or, from an
+    earlier version, for an output it did not name): only such a file may be replaced."""
     try:
         d = json.loads(p.read_text())
     except (OSError, ValueError):
         return False
-    return isinstance(d, dict) and "summary_of" in d and "steps" in d
+    if not (isinstance(d, dict) and "scenario" in d and "steps" in d):
+        return False
+    return d.get("summary_of", out.name) == out.name
 
 
 @click.command("simulate", short_help="Run one scenario or drive-sequence file on the physics testbed.")
@@ -58,10 +60,10 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
-    named ``OUT.json`` (``telemetry.parquet.json``; an existing file of that name that is not such a
-    summary is never overwritten), and the sensor log the controller read (gyro, attitude, suspension,
-    steering, currents, steps; the schema of ``trctl replay --help``, the controller parameters in its
-    metadata): ``trctl replay`` on it reproduces the run's commands.
+    ``OUT`` with the suffix ``.json`` (an existing file of that name that is not the summary of this
+    output, ``summary_of``, is never overwritten), and the sensor log the controller read (gyro,
+    attitude, suspension, steering, currents, steps; the schema of ``trctl replay --help``, the
+    controller parameters in its metadata): ``trctl replay`` on it reproduces the run's commands.
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
@@ -94,8 +96,10 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         check_destination(out, inputs, what="telemetry output")
         check_destination(sens, [*inputs, out], what="sensor log")
         check_destination(side, [*inputs, out, sens], what="summary")
-        if side.exists() and not _is_sidecar(side):
-            raise OutputError(f"{side}: exists and is not a trctl simulate summary; it is not overwritten")
+        if side.exists() and not _replaceable_sidecar(side, out):
+            raise OutputError(
+                f"{side}: exists and is not the trctl simulate summary of {out.name}; it is not overwritten"
+            )
         if plot_path:
             check_destination(plot_path, [*inputs, out, sens, side], what="plot")
     except OutputError as e:

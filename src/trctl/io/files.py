@@ -68,13 +68,13 @@ def check_destination(
     p = Path(path)
     parent = p.parent if str(p.parent) else Path(".")
     if p.is_dir():
-        raise OutputError(f"{p}: is a folder, not a {what} file")
+        raise OutputError(f"{p}: cannot write the {what}: this is a folder")
     if not parent.is_dir():
-        raise OutputError(f"{p}: the folder {parent} does not exist")
+        raise OutputError(f"{p}: cannot write the {what}: the folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{p}: the folder {parent} is not writable")
+        raise OutputError(f"{p}: cannot write the {what}: the folder {parent} is not writable")
     if p.exists() and not os.access(p, os.W_OK):
-        raise OutputError(f"{p}: the file is read-only")
+        raise OutputError(f"{p}: cannot write the {what}: the file is read-only")
     for src in inputs:
         if src is not None and _same_file(p, Path(src)):
             raise OutputError(f"{p}: the {what} is the same file as the input {src}; choose another name")
