@@ -214,16 +214,16 @@ def test_ros_out_joint_states_and_telemetry_read_back_independently(tmp_path: Pa
         assert enc["/trctl/joint_commands"][0] == "cdr"
         assert enc["/trctl/joint_commands"][1].encoding == "ros2msg"
         assert enc["/trctl/joint_commands"][1].name == "sensor_msgs/msg/JointState"
-        assert enc["telemetry"][0] == "json" and enc["telemetry"][1].encoding == "jsonschema"
-        schema = json.loads(enc["telemetry"][1].data)
-        assert schema["type"] == "object" and "f_theta_dot_cmd_lf" in schema["properties"]
+        assert enc["telemetry"][0] == "cdr" and enc["telemetry"][1].encoding == "ros2msg"
+        assert "float64 f_theta_dot_cmd_lf" in enc["telemetry"][1].data.decode()
         for _schema, _channel, message, decoded in reader.iter_decoded_messages(
             topics=["/trctl/joint_commands"]
         ):
             js.append((message.log_time, decoded))
     with out.open("rb") as f:
-        for _s, _channel, message in make_reader(f).iter_messages(topics=["telemetry"]):
-            rows.append(json.loads(message.data))
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for *_, decoded in reader.iter_decoded_messages(topics=["telemetry"]):
+            rows.append({"f_theta_dot_cmd_lf": decoded.f_theta_dot_cmd_lf})
     assert len(js) == len(rows) == len(tel["time"]) == 200
     names = js[0][1].name
     assert names[:4] == ["lf_steer_joint", "rf_steer_joint", "lr_steer_joint", "rr_steer_joint"]
@@ -294,22 +294,28 @@ def test_foxglove_layout_panels_name_real_fields():
 
 
 def test_telemetry_mcap_schema_is_one_foxglove_reads(tmp_path: Path):
-    """Foxglove's JSON Schema reader (mcap-support parseJsonSchema) takes an object whose properties
-    each have one type name of boolean, string, number, integer, object or array; anything else (a
-    list of types) makes it reject the whole channel."""
+    """Foxglove decodes a ``cdr`` channel from its ``ros2msg`` schema (mcap-support's ros2msg parser):
+    each field line is one ROS 2 type and a valid field name; trctl's telemetry uses float64, int64 and
+    bool only, and a standard decoder (mcap_ros2) reads the messages back."""
+    import re
+
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     g = RoverGeometry.preset("curiosity")
     out = tmp_path / "t.mcap"
-    write_table(out, replay(_log(g, 16), g).columns, topic="telemetry")
+    cols = replay(_log(g, 16), g).columns
+    write_table(out, cols, topic="telemetry")
     with out.open("rb") as f:
-        summary = make_reader(f).get_summary()
-    (schema,) = summary.schemas.values()
-    js = json.loads(schema.data)
-    assert schema.encoding == "jsonschema" and js["type"] == "object"
-    for name, p in js["properties"].items():
-        assert isinstance(p["type"], str) and p["type"] in {"boolean", "string", "number", "integer"}, name
-    assert js["properties"]["f_theta_dot_cmd_lf"]["type"] == "number"
+        r = make_reader(f, decoder_factories=[DecoderFactory()])
+        (schema,) = r.get_summary().schemas.values()
+        msgs = [m for *_, m in r.iter_decoded_messages(topics=["telemetry"])]
+    assert schema.encoding == "ros2msg"
+    fields = [ln.split("#")[0].split() for ln in schema.data.decode().splitlines()]
+    fields = [f for f in fields if f]
+    assert all(len(f) == 2 and f[0] in {"float64", "int64", "bool"} for f in fields)
+    assert all(re.fullmatch(r"[a-z][a-z0-9_]*", f[1]) for f in fields)
+    assert len(msgs) == 16 and msgs[3].f_theta_dot_cmd_lf == cols["f_theta_dot_cmd_lf"][3]
 
 
 def test_step_topic_instead_of_twist(tmp_path: Path):

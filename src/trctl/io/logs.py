@@ -73,7 +73,7 @@ import numpy as np
 
 from ..core.config import one_line
 from .files import OutputError, atomic_write, check_destination, commit_temp, temp_path
-from .telemetry import TelemetryRecord
+from .telemetry import TelemetryRecord, records_to_columns
 
 __all__ = [
     "FORMATS",
@@ -893,7 +893,7 @@ class TelemetryWriter:
         self._records: list[Any] = []  # rows not yet in the journal, tuples in column order
         self._row: Callable[[Mapping[str, Any]], Any] = tuple
         self._row_dtype: np.dtype = np.dtype([])
-        self._fast: Any = None  # the TelemetryRecord layout of the first record, if it was one
+        self._fast = False  # the first record was a TelemetryRecord: keep such records as they are
         self._blocks: list[np.ndarray] = []  # CDR record arrays not yet in the journal
         self._keep: list[np.ndarray] = []  # everything, for a non-MCAP destination
         self._last_sync = time.monotonic()
@@ -917,14 +917,11 @@ class TelemetryWriter:
                 dts.append(_DTYPES["bool" if kind == "b" else "int64" if kind in "iu" else "float64"])
         _check_columns({k: np.zeros(0, dtype=d) for k, d in zip(names, dts, strict=True)})
         self._layout = _CdrLayout.of(names, dts)
-        # A record of the controller (TelemetryRecord) holds its values as one tuple in its layout's
-        # order: rows are kept in that order, so keeping one costs a reference, not 100 look-ups.
-        order = names
-        if isinstance(first, TelemetryRecord) and set(first.layout.names) == set(names):
-            order = list(first.layout.names)
-            self._fast = first.layout
-        self._row_dtype = self._layout.row_dtype(order)
-        self._row = operator.itemgetter(*order) if len(order) > 1 else (lambda d: tuple(d[k] for k in order))
+        # Records of the controller (TelemetryRecord) are kept as they are and converted a block at a
+        # time by telemetry.records_to_columns, which knows their layout: no per-record look-ups.
+        self._fast = isinstance(first, TelemetryRecord) and not self._dtype_override
+        self._row_dtype = self._layout.row_dtype(names)
+        self._row = operator.itemgetter(*names) if len(names) > 1 else (lambda d: tuple(d[k] for k in names))
         # The journal is born complete (header, schema of the columns, metadata, fsynced) under a
         # temporary name and linked into place, so a journal that exists always says what it holds.
         fd, tmp = temp_path(self.journal)
@@ -954,9 +951,12 @@ class TelemetryWriter:
         try:
             if len(data) != len(layout.names):
                 raise KeyError
-            if self._fast is not None and getattr(data, "layout", None) is self._fast:
-                self._records.append(data.values_)  # type: ignore[attr-defined]
+            if self._fast and type(data) is TelemetryRecord:
+                self._records.append(data)
             elif not layout.names or isinstance(data[layout.names[0]], _SCALARS):
+                if self._fast:  # the block so far holds records: keep the order of the rows
+                    self._flush_records()
+                    self._fast = False
                 self._records.append(self._row(data))  # a tuple in row order: cheap to keep
             else:
                 self._flush_records()
@@ -982,7 +982,11 @@ class TelemetryWriter:
         if not self._layout.names:
             return
         try:
-            self._blocks.append(self._layout.encode_rows(recs, self._row_dtype))
+            if self._fast:
+                cols = records_to_columns(recs)
+                self._blocks.append(self._layout.encode(cols, len(recs)))
+            else:
+                self._blocks.append(self._layout.encode_rows(recs, self._row_dtype))
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(
                 f"{self.path}: a record value does not fit its column ({_one_line(e)})"
