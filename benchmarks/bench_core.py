@@ -7,11 +7,13 @@ Run on demand: ``python benchmarks/bench_core.py [--n 1000000] [--rounds 7] [--n
   touched once before timing, as the C yardstick times itself). When the C yardstick
   ``../shared/anchors/cref`` (relative to the repository root) is present, its ``libtrctl.so`` (built by
   its ``cref.py`` into a temporary folder, loaded through ctypes) runs on the very same samples in the
-  same process; the three are timed in alternation, ``--rounds`` times, and the medians and the ratio
-  trctl / C are printed (> 1: trctl is faster). The yardstick does less per sample (no input screening,
-  no eta output, no above-cap candidate search, uniform scaling only), so equal throughput means trctl
-  runs the same arithmetic faster. The largest rate difference to C is printed over the samples where
-  neither scales nor fails (a check that both computed the same thing).
+  same process; they are timed in alternation, ``--rounds`` times, and the medians (wall time,
+  and this process's CPU time, which a busy machine disturbs less) and the ratio trctl / C are printed
+  (> 1: trctl is faster); the yardstick's fastest build (``libtrctl_poly_w512.so``: inline polynomial
+  sin/cos, 512-bit vectors) runs beside them for scale ("C fast"). The yardstick does less per sample
+  (no input screening, no eta output, no above-cap candidate search, uniform scaling only), so equal
+  throughput means trctl does more work per second. The largest rate difference to C is printed over
+  the samples where neither scales nor fails (a check that both computed the same thing).
 - **One sample**: ``SampleSolver.solve`` (the controller's core call) median and p99 over many calls,
   and the yardstick's one-sample call through ctypes.
 - **Cold start**: ``import trctl`` to the first computed sample (``SampleSolver`` and the batch API at
@@ -76,15 +78,15 @@ def make_state(g: RoverGeometry, n: int, psi: np.ndarray, seed: int = 0) -> Rove
     )
 
 
-def load_cref():
-    """The yardstick's ctypes binding, or None where ../shared is absent."""
+def load_cref(name: str = "libtrctl.so"):
+    """The yardstick's ctypes binding (``name``: one of its builds), or None where ../shared is absent."""
     if not (CREF / "cref.py").exists():
         return None
     sys.path.insert(0, str(CREF.resolve()))
     try:
         import cref  # type: ignore[import-not-found]
 
-        return cref.CRef()
+        return cref.CRef(name)
     except Exception as e:  # noqa: BLE001 - a missing compiler must not stop the benchmark
         print(f"C yardstick not loaded: {e}")
         return None
@@ -123,13 +125,15 @@ def empty_outputs(n: int) -> tuple[ContactAngles, WheelRates]:
     return ca, w
 
 
-def timed(f) -> float:
-    t = time.perf_counter()
+def timed(f) -> tuple[float, float]:
+    """Wall time and this process's CPU time of one call (on a shared machine the CPU time varies
+    less: time spent waiting for a core is not in it)."""
+    t, c = time.perf_counter(), time.process_time()
     f()
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
-def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib) -> None:
+def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, lib, fast) -> None:
     s = make_state(g, n, planar_rates(g, cmd).psi)
     ca_out, w_out = empty_outputs(n)
 
@@ -143,7 +147,7 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
 
     ref = public()
     into()
-    runs: dict[str, list[float]] = {"public": [], "out=": []}
+    runs: dict[str, list[tuple[float, float]]] = {"public": [], "out=": []}
     c_args = None
     if lib is not None:
         params = {k: getattr(g, k) for k in _C_GEOM}
@@ -158,20 +162,30 @@ def batch(g: RoverGeometry, label: str, cmd: DriveCommand, n: int, rounds: int, 
     fns = {"public": public, "out=": into}
     if c_args is not None:
         fns["C"] = lambda: lib.lib.trctl_batch(*c_args)
+    if fast is not None:  # the yardstick's fastest build, for scale
+        f_args, f_keep, _ = fast._args(
+            params, c_inputs(g, s), cmd.radius, cmd.direction, cmd.cap(g.theta_dot_max)
+        )
+        fast.lib.trctl_batch(*f_args)
+        runs["C fast"] = []
+        fns["C fast"] = lambda: fast.lib.trctl_batch(*f_args)
     names = list(fns)
     for r in range(rounds):
         for name in names[r % len(names) :] + names[: r % len(names)]:  # rotate who goes first
             runs[name].append(timed(fns[name]))
-    med = {k: float(np.median(v)) for k, v in runs.items()}
-    line = f"[{label}] {n} samples, median of {rounds}: "
-    line += ", ".join(f"{k} {n / v / 1e6:.2f} M/s ({v * 1e3:.0f} ms)" for k, v in med.items())
-    print(line)
-    if "C" in med:
-        print(
-            f"[{label}]   ratio trctl / C: public {med['C'] / med['public']:.2f},"
-            f" out= {med['C'] / med['out=']:.2f}"
-            f"; max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} comparable samples"
-        )
+    for col, what in ((0, "wall"), (1, "CPU")):
+        med = {k: float(np.median([t[col] for t in v])) for k, v in runs.items()}
+        line = f"[{label}] {n} samples, median {what} time of {rounds}: "
+        line += ", ".join(f"{k} {n / v / 1e6:.2f} M/s ({v * 1e3:.0f} ms)" for k, v in med.items())
+        if "C" in med:
+            line += (
+                f"; ratio trctl / C: public {med['C'] / med['public']:.2f}, out= {med['C'] / med['out=']:.2f}"
+            )
+        if "C fast" in med:
+            line += f"; out= / C fast {med['C fast'] / med['out=']:.2f}"
+        print(line)
+    if c_args is not None:
+        print(f"[{label}] max |theta_dot - C| {diff:.1e} rad/s over {int(ok.sum())} samples (neither scales)")
 
 
 def one_sample(g: RoverGeometry, lib, calls: int) -> None:
@@ -221,36 +235,38 @@ def one_sample(g: RoverGeometry, lib, calls: int) -> None:
 
 COLD = """
 import time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 import numpy as np
 import trctl
 from trctl import DriveCommand, RoverGeometry, RoverState, contact_angles, wheel_rates
 from trctl.core.sample import SampleSolver
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 g = RoverGeometry.preset("curiosity")
 cmd = DriveCommand(5.0, 1)
 z = np.zeros(6)
 r = SampleSolver(g).solve(cmd, [0.0, 0.01, 0.0], 0.02, 0.0, [0.01, -0.01], [0.0, 0.0], z, z)
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 s = RoverState(beta=0.02)
 w = wheel_rates(g, s, contact_angles(g, s, cmd).eta, cmd)
-t3 = time.perf_counter()
+t3, c3 = time.perf_counter(), time.process_time()
 assert np.isfinite(r.theta_dot).all() and np.isfinite(w.theta_dot).all()
-print(t1 - t0, t2 - t0, t3 - t0)
+print(t1 - t0, t2 - t0, t3 - t0, c1 - c0, c2 - c0, c3 - c0)
 """
 
 
 def cold_start() -> None:
+    """Fresh interpreters with their own numba cache folder: empty on the first run, warm after."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("first run (empty numba cache)", "warm numba cache", "warm numba cache"):
             out = subprocess.run(
                 [sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True
             )
-            imp, solve, bat = (float(x) for x in out.stdout.split())
+            imp, solve, bat, cimp, csolve, cbat = (float(x) for x in out.stdout.split())
             print(
-                f"[cold start] {label}: import trctl {imp:.2f} s; first SampleSolver sample at {solve:.2f} s;"
-                f" first batch sample at {bat:.2f} s (warm target < 1 s)"
+                f"[cold start] {label}: import trctl {imp:.2f} s, first SampleSolver sample at {solve:.2f} s,"
+                f" first batch sample at {bat:.2f} s wall (CPU {cimp:.2f} / {csolve:.2f} / {cbat:.2f} s);"
+                " warm target < 1 s"
             )
 
 
@@ -265,9 +281,12 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     lib = load_cref()
     print(f"C yardstick: {lib.info}" if lib is not None else f"C yardstick: not found at {CREF}")
+    fast = load_cref("libtrctl_poly_w512.so") if lib is not None else None
+    if fast is not None:
+        print(f"C fast build (for scale): {fast.info}")
     g = RoverGeometry.preset(args.rover)
     for label, cmd in (("straight", DriveCommand(math.inf, 1)), ("arc r=5 m", DriveCommand(5.0, 1))):
-        batch(g, label, cmd, args.n, args.rounds, lib)
+        batch(g, label, cmd, args.n, args.rounds, lib, fast)
     one_sample(g, lib, args.calls)
     if not args.no_cold:
         cold_start()

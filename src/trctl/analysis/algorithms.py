@@ -36,6 +36,7 @@ from .compare import GROUPS, heading_error_deg, slip, wheelie_counts
 
 if TYPE_CHECKING:
     from ..sim.drive import DriveOptions, DriveResult
+    from ..sim.mujoco import PlantConfig
 
 __all__ = ["ALGORITHMS", "algorithm_options", "algorithm_metrics", "run_algorithms", "format_algorithms"]
 
@@ -96,7 +97,7 @@ def run_algorithms(
     runs: int = 1,
     *,
     geom: RoverGeometry | None = None,
-    plant: str = "scarecrow",
+    plant: str | PlantConfig = "scarecrow",
     length_scale: float = 1.0,
 ) -> dict[str, list[dict[str, Any]]]:
     """Drive ``scenario`` ``runs`` times (seeds 0..runs-1) with each algorithm; per algorithm the list
@@ -104,7 +105,8 @@ def run_algorithms(
 
     Parameters: ``scenario`` — a scenario name (``trctl scenarios``); ``algorithms`` — names
     (``algorithm_options``); ``runs`` — seeded runs each; ``geom`` — the rover (Curiosity by
-    default); ``plant`` — the plant preset; ``length_scale`` — shortens the drive.
+    default); ``plant`` — the plant (a preset name or a ``PlantConfig``); ``length_scale`` — shortens
+    the drive.
     """
     from ..sim.scenarios import run_scenario
 

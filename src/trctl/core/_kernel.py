@@ -6,16 +6,19 @@ The numpy functions are the readable reference; ``tests/test_kernel.py`` proves 
 batch path bit for bit. Everything here is in the internal (paper) frame; the public functions convert
 (conventions §9), except ``sample_kernel``, which converts a reversed rover itself.
 
-Layout. Samples go in tiles of ``TILE``. A scalar pass screens one tile's inputs (the validity rules of
-``contact.input_valid``) into a scratch array with one row of ``TILE`` values per quantity; then every
-pass is a loop over the tile with no calls and no stores outside the scratch array, which LLVM turns
-into SIMD code: the per-sample trigonometry, one pass per wheel for its chain, contact angle or rows
-and step-(1) candidate, the argmin over the six candidates, step (2). A last scalar pass writes the
-outputs and takes the rare samples that need the cap rules 2-4 (``_rules``) through the sample-by-sample
-code. Libm's sin, cos and atan are scalar calls that block this, so ``sincos`` and ``atan`` are
-fdlibm's polynomials (the same coefficients as glibc's and the C yardstick's fast build), branch-free:
-measured against numpy, |error| <= 2.3e-16 for sin/cos on |x| <= 4 and 1 ulp for atan (``tests/
-test_kernel.py``), well inside the 1e-12 the kernels are held to.
+Layout. Samples go in tiles of ``TILE``. A scalar pass copies one tile's inputs into a scratch array
+with one row of ``TILE`` values per quantity; then every pass is a loop over the tile with no calls and
+no memory touched but the scratch array, which LLVM turns into SIMD code: the input screening (the
+validity rules of ``contact.input_valid``), the per-sample trigonometry, one pass per wheel for its
+chain, contact angle or rows and step-(1) candidate, the argmin over the six candidates, step (2).
+Wheel loops sit outside sample loops (LLVM vectorises innermost loops only) and scratch offsets are
+unsigned (numba then emits no negative-index wrap, which hides the addresses from the vectoriser). A
+last scalar pass writes the outputs and takes the few samples that need the cap rules 2-4 (``_rules``)
+through the sample-by-sample code. Libm's sin, cos and atan are scalar calls that block this, so
+``sincos`` and ``atan`` are fdlibm's polynomials (the coefficients of glibc's and of the C yardstick's
+fast build) evaluated branch-free: within 2.3e-16 of numpy's sin and cos for |x| <= 1e5 (2 ulp for
+|x| <= 4; the kernels only see |x| < 2) and 2 ulp of numpy's arctan (``tests/test_kernel.py``), far
+inside the 1e-12 the kernels are held to against the numpy reference.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ if TYPE_CHECKING:
     from .geometry import RoverGeometry
 
 #: Samples per tile: the scratch rows of one tile (about 100 x TILE doubles) stay in L1/L2.
-TILE = 64
+TILE = 32
 
 
 def _jit(f):
@@ -141,7 +144,8 @@ _P, _Q, _S, _QQ, _X, _Z, _W, _KEY, _VAL = 36, 42, 48, 54, 60, 66, 72, 78, 84  # 
 _BK, _BX, _BZ, _BW, _BI = 90, 91, 92, 93, 94  # the chosen candidate: |key|, xdot, zdot, omega_z, index
 _TD = 95  # step (2) rates at the chosen candidate (6)
 _ZERO = 101  # zeros
-_ROWS = 102
+_FAST = 102  # the chosen candidate is valid, every input too, and every rate within the cap
+_ROWS = 103
 
 
 @_inline
@@ -150,15 +154,8 @@ def _finite(x):
 
 
 @_inline
-def _screen(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5, lim):
-    """Validity of one sample's inputs (``contact.input_valid``) into column u of the scratch rows."""
-    w = lim[4]  # |x| <= w is False for NaN: the rate bounds also reject non-finite rates
-    sok = (abs(bd) <= w) & (abs(wx) <= w) & (abs(wy) <= w) & (abs(wz) <= w) & (abs(b) <= lim[2])
-    b0 = b if sok else 0.0
-    okl = _finite(rl) & (abs(rl) <= lim[3])
-    okr = _finite(rr) & (abs(rr) <= lim[3])
-    bl = okl & (abs(rdl) <= w)
-    br = okr & (abs(rdr) <= w)
+def _put(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5):
+    """One sample's raw inputs into column u of the scratch rows (``_screen`` then checks them)."""
     T = TILE
     S[_WX * T + u] = wx
     S[_WY * T + u] = wy
@@ -166,24 +163,61 @@ def _screen(S, u, wx, wy, wz, b, bd, rl, rr, rdl, rdr, p0, p1, p2, p3, p4, p5, l
     S[_BD * T + u] = bd
     S[_RDL * T + u] = rdl
     S[_RDR * T + u] = rdr
-    S[_CB * T + u] = b0  # the trigonometry pass replaces the angles by their cosines
-    S[_CL * T + u] = b0 + rl if okl else 0.0
-    S[_CR * T + u] = -b0 + rr if okr else 0.0
-    ps = (p0, p1, p2, p3, p4, p5)
-    for j in range(6):
-        p = ps[j]
-        ok = sok & _finite(p) & (abs(p) < PSI_MAX)
-        if j >= 2:
-            ok = ok & (bl if j % 2 == 0 else br)
-        S[(_OK + j) * T + u] = 1.0 if ok else 0.0
-        S[(_PSI + j) * T + u] = p if ok else 0.0
+    S[_CB * T + u] = b
+    S[_CL * T + u] = rl
+    S[_CR * T + u] = rr
+    S[_PSI * T + u] = p0
+    S[(_PSI + 1) * T + u] = p1
+    S[(_PSI + 2) * T + u] = p2
+    S[(_PSI + 3) * T + u] = p3
+    S[(_PSI + 4) * T + u] = p4
+    S[(_PSI + 5) * T + u] = p5
+
+
+@_jit
+def _screen(S, m, lim):
+    """Validity of the tile's inputs (``contact.input_valid``): per-wheel flags, and the angles the
+    trigonometry pass takes (beta, beta + rho_l, -beta + rho_r, psi; 0 where invalid)."""
+    T = TILE
+    w = lim[4]  # |x| <= w is False for NaN: the rate bounds also reject non-finite rates
+    bmax = lim[2]
+    rmax = lim[3]
+    for u in range(m):
+        b = S[_CB * T + u]
+        rl = S[_CL * T + u]
+        rr = S[_CR * T + u]
+        sok = (abs(S[_BD * T + u]) <= w) & (abs(S[_WX * T + u]) <= w) & (abs(S[_WY * T + u]) <= w)
+        sok = sok & (abs(S[_WZ * T + u]) <= w) & (abs(b) <= bmax)
+        b0 = b if sok else 0.0
+        okl = _finite(rl) & (abs(rl) <= rmax)
+        okr = _finite(rr) & (abs(rr) <= rmax)
+        bl = okl & (abs(S[_RDL * T + u]) <= w)
+        br = okr & (abs(S[_RDR * T + u]) <= w)
+        S[_CB * T + u] = b0  # the trigonometry pass replaces the angles by their cosines
+        S[_CL * T + u] = b0 + rl if okl else 0.0
+        S[_CR * T + u] = -b0 + rr if okr else 0.0
+        f = 1.0 if sok else 0.0
+        fl = 1.0 if sok & bl else 0.0
+        fr = 1.0 if sok & br else 0.0
+        S[_OK * T + u] = f  # the wheels' flags before their steering angle is checked
+        S[(_OK + 1) * T + u] = f
+        S[(_OK + 2) * T + u] = fl
+        S[(_OK + 3) * T + u] = fr
+        S[(_OK + 4) * T + u] = fl
+        S[(_OK + 5) * T + u] = fr
+    for j in range(6):  # the wheel loop outside: LLVM vectorises only innermost loops
+        for u in range(m):
+            p = S[(_PSI + j) * T + u]
+            ok = (S[(_OK + j) * T + u] != 0.0) & _finite(p) & (abs(p) < PSI_MAX)
+            S[(_OK + j) * T + u] = 1.0 if ok else 0.0
+            S[(_PSI + j) * T + u] = p if ok else 0.0
 
 
 @_jit
 def _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim):
     for u in range(m):
-        i = i0 + u
-        _screen(
+        i = np.uint64(i0 + u)
+        _put(
             S,
             u,
             omega[i, 0],
@@ -201,8 +235,8 @@ def _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim):
             psi[i, 3],
             psi[i, 4],
             psi[i, 5],
-            lim,
         )
+    _screen(S, m, lim)
 
 
 @_jit
@@ -319,8 +353,8 @@ def _contact_screen(S, u, v0, v1, v2, f0, f1, f2, f3, f4, f5):
 def contact_batch(
     omega, beta, beta_dot, rho, rho_dot, psi, v_body, fallback, min_speed, L, lim, eta, failed, valid
 ):
-    """Contact angles of every sample into ``eta`` (N, 6), ``failed`` (N, 6) and the wheels' input
-    validity ``valid`` (N, 6) (``contact.input_valid``)."""
+    """Contact angles of every sample into ``eta`` (N, 6), ``failed`` (N, 6) and, unless ``valid`` has
+    no row per sample, the wheels' input validity into ``valid`` (N, 6) (``contact.input_valid``)."""
     n = beta.shape[0]
     T = TILE
     S = np.empty(_ROWS * T)
@@ -348,11 +382,15 @@ def contact_batch(
         _trig(S, m)
         _contact_wheels(S, m, min_speed, L, lim)
         for u in range(m):
-            i = i0 + u
+            i = np.uint64(i0 + u)
             for j in range(6):
                 eta[i, j] = S[(_ETA + j) * T + u]
                 failed[i, j] = S[(_CF + j) * T + u] != 0.0
-                valid[i, j] = S[(_OK + j) * T + u] != 0.0
+        if valid.shape[0] == n:
+            for u in range(m):
+                i = np.uint64(i0 + u)
+                for j in range(6):
+                    valid[i, j] = S[(_OK + j) * T + u] != 0.0
 
 
 # ------------------------------------------------------------------------------------------ rates
@@ -411,8 +449,9 @@ def _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma):
             uu = P if straight else P * radius + Sv
             vv = a1 if straight else a1 * radius + a3
             det = uu * a2 - Q * vv
-            kk = (rhs1 * a2 - Q * rhs2) / det
-            z = (uu * rhs2 - vv * rhs1) / det
+            inv = 1.0 / det  # one division for both unknowns
+            kk = (rhs1 * a2 - Q * rhs2) * inv
+            z = (uu * rhs2 - vv * rhs1) * inv
             ok = (abs(det) > sing) & (kk * want > 0.0) & _finite(kk) & _finite(z) & (sig != 0.0)
             S[oP + v] = P
             S[oQ + v] = Q
@@ -426,9 +465,9 @@ def _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma):
 
 
 @_jit
-def _choose(S, m, Rw):
-    """The paper's choice, the slowest valid candidate (first on ties, like np.argmin), and step (2)
-    at it."""
+def _choose(S, m, Rw, cap):
+    """The paper's choice, the slowest valid candidate (first on ties, like np.argmin), step (2) at it,
+    and whether that needs none of rules 2-4 (``_FAST``)."""
     T = TILE
     for u in range(m):
         S[_BK * T + u] = np.inf
@@ -453,17 +492,37 @@ def _choose(S, m, Rw):
                 + S[(_S + j) * T + u] * S[_BW * T + u]
                 + S[(_QQ + j) * T + u]
             ) / Rw
+    lim_cap = cap * (1.0 + CAP_TOL)
+    for u in range(m):
+        S[_FAST * T + u] = 1.0 if S[_BI * T + u] >= 0.0 else 0.0
+    for j in range(6):
+        for u in range(m):
+            ok = (S[_FAST * T + u] != 0.0) & (S[(_OK + j) * T + u] != 0.0)
+            ok = ok & (abs(S[(_TD + j) * T + u]) <= lim_cap)  # False for NaN
+            S[_FAST * T + u] = 1.0 if ok else 0.0
 
 
 @_inline
-def _rates_screen(S, u, e0, e1, e2, e3, e4, e5):
+def _rates_put(S, u, e0, e1, e2, e3, e4, e5):
     T = TILE
-    es = (e0, e1, e2, e3, e4, e5)
+    S[_E * T + u] = e0
+    S[(_E + 1) * T + u] = e1
+    S[(_E + 2) * T + u] = e2
+    S[(_E + 3) * T + u] = e3
+    S[(_E + 4) * T + u] = e4
+    S[(_E + 5) * T + u] = e5
+
+
+@_jit
+def _rates_screen(S, m):
+    """Contact angles that are not finite or not within (-pi/2, pi/2) are flagged and taken as 0."""
+    T = TILE
     for j in range(6):
-        e = es[j]
-        ok = _finite(e) & (abs(e) < math.pi / 2)
-        S[(_E + j) * T + u] = e if ok else 0.0
-        S[(_EOK + j) * T + u] = 1.0 if ok else 0.0
+        for u in range(m):
+            e = S[(_E + j) * T + u]
+            ok = _finite(e) & (abs(e) < math.pi / 2)
+            S[(_E + j) * T + u] = e if ok else 0.0
+            S[(_EOK + j) * T + u] = 1.0 if ok else 0.0
 
 
 @_jit
@@ -552,7 +611,7 @@ def _rules(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
     return xd, zd, wz, k, all_failed, use_planar, is_scaled
 
 
-@_jit
+@_inline
 def _planar_index(planar_td):
     pk = 0
     for j in range(6):
@@ -561,17 +620,13 @@ def _planar_index(planar_td):
     return pk
 
 
-@_jit
+@_inline
 def _rates_out(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
     """Column u's result: the chosen candidate where it is within the cap, else ``_rules``; clipped."""
     T = TILE
-    lim_cap = cap * (1.0 + CAP_TOL)
-    fast = S[_BI * T + u] >= 0.0
     for j in range(6):
-        t = S[(_TD + j) * T + u]
-        fast = fast & (S[(_OK + j) * T + u] != 0.0) & (abs(t) <= lim_cap)  # False for NaN
-        td[j] = t
-    if fast:
+        td[j] = S[(_TD + j) * T + u]
+    if S[_FAST * T + u] != 0.0:
         res = (S[_BX * T + u], S[_BZ * T + u], S[_BW * T + u], int(S[_BI * T + u]), False, False, False)
     else:
         res = _rules(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td)
@@ -624,12 +679,13 @@ def rates_batch(
         _gather(S, i0, m, omega, beta, beta_dot, rho, rho_dot, psi, lim)
         for u in range(m):
             i = i0 + u if eta.shape[0] > 1 else 0  # one row broadcasts over the samples
-            _rates_screen(S, u, eta[i, 0], eta[i, 1], eta[i, 2], eta[i, 3], eta[i, 4], eta[i, 5])
+            _rates_put(S, u, eta[i, 0], eta[i, 1], eta[i, 2], eta[i, 3], eta[i, 4], eta[i, 5])
+        _rates_screen(S, m)
         _trig(S, m)
         _rates_wheels(S, m, L, lim, Rw, cap, straight, radius, want, sing, sigma)
-        _choose(S, m, Rw)
+        _choose(S, m, Rw, cap)
         for u in range(m):
-            i = i0 + u
+            i = np.uint64(i0 + u)
             xd, zd, wz, k, all_failed, fb, sc = _rates_out(
                 S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td
             )
@@ -669,7 +725,7 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
     straight = par[6] != 0.0
     radius, direction, mode, rev = par[7], par[8], int(par[9]), par[10] != 0.0
     if rev:  # omega * (-1, -1, 1), rho and rho_dot -(right, left), psi and fallback in wheel order 5..0
-        _screen(
+        _put(
             S,
             0,
             -x[0],
@@ -687,11 +743,10 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             x[11],
             x[10],
             x[9],
-            lim,
         )
         _contact_screen(S, 0, v0, 0.0, 0.0, -x[20], -x[19], -x[18], -x[17], -x[16], -x[15])
     else:
-        _screen(
+        _put(
             S,
             0,
             x[0],
@@ -709,9 +764,9 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             x[12],
             x[13],
             x[14],
-            lim,
         )
         _contact_screen(S, 0, v0, 0.0, 0.0, x[15], x[16], x[17], x[18], x[19], x[20])
+    _screen(S, 1, lim)
     _trig(S, 1)
     _contact_wheels(S, 1, min_speed, L, lim)
     eta = np.empty(6)
@@ -743,11 +798,12 @@ def sample_kernel(x, par, L, lim, sigma, planar_td, f, b):
             b[12 + j] = False
         xd, zd, wz, fb, sc = pxd, 0.0, pwz, True, False
     else:
-        _rates_screen(S, 0, eta[0], eta[1], eta[2], eta[3], eta[4], eta[5])
+        _rates_put(S, 0, eta[0], eta[1], eta[2], eta[3], eta[4], eta[5])
+        _rates_screen(S, 1)
         want = direction if straight else direction * (1.0 if radius > 0 else -1.0)
         sing = SINGULAR * (1.0 if straight else max(1.0, abs(radius)))
         _rates_wheels(S, 1, L, lim, Rw, cap, straight, radius, want, sing, sigma)
-        _choose(S, 1, Rw)
+        _choose(S, 1, Rw, cap)
         xd, zd, wz, k, all_failed, fb, sc = _rates_out(
             S, 0, Rw, cap, planar_td, pxd, pwz, _planar_index(planar_td), td
         )
@@ -787,9 +843,9 @@ def contact_into(
     failed: np.ndarray,
     valid: np.ndarray,
 ) -> None:
-    """Contact angles (internal frame) into ``eta``, ``failed``, ``valid`` (N, 6). ``state``: omega,
-    beta, beta_dot, rho, rho_dot, psi as ``RoverState`` holds them; ``v_body`` (N, 3) or (1, 3);
-    ``fallback`` (N, 6) or (1, 6)."""
+    """Contact angles (internal frame) into ``eta``, ``failed``, ``valid`` (N, 6; a (0, 6) ``valid``
+    skips it). ``state``: omega, beta, beta_dot, rho, rho_dot, psi as ``RoverState`` holds them;
+    ``v_body`` (N, 3) or (1, 3); ``fallback`` (N, 6) or (1, 6)."""
     contact_batch(
         *(_ro(a) for a in state), _ro(v_body), _ro(fallback), float(min_speed), L, lim, eta, failed, valid
     )

@@ -309,11 +309,14 @@ class RoverGeometry:
 
     @classmethod
     def load(cls, path: str | Path) -> RoverGeometry:
-        """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table)."""
+        """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table;
+        a ``[plant]`` table is left to ``trctl.sim.mujoco.PlantConfig.for_geometry_file``)."""
         from .config import load_config, reported
 
         p = Path(path)
         data = load_config(p, "geometry")
+        # a [plant] table holds the physics testbed's parameters (trctl.sim.mujoco.PlantConfig), not geometry
+        data = {k: v for k, v in data.items() if not (k == "plant" and isinstance(v, dict))}
         if "geometry" in data and isinstance(data["geometry"], dict) and len(data) == 1:
             data = data["geometry"]
         with reported(p, "geometry"):

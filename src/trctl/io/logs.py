@@ -64,7 +64,7 @@ import operator
 import os
 import re
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -179,19 +179,24 @@ def _write_parquet(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str
     _parquet_bytes(cols, metadata, topic, f)
 
 
-def _read_parquet(path: Path) -> Table:
+def _read_parquet(path: Path, columns: Collection[str] | None = None) -> Table:
     try:
-        return _read_parquet_table(path)
+        return _read_parquet_table(path, columns)
     except UnicodeDecodeError as e:  # pyarrow decodes names and metadata as UTF-8 lazily
         raise LogError(f"{path}: a column name or metadata is not UTF-8 text ({_one_line(e)})") from None
 
 
-def _read_parquet_table(path: Path) -> Table:
+def _read_parquet_table(path: Path, columns: Collection[str] | None = None) -> Table:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
-        t = pq.read_table(path)
+        if columns is None:
+            t = pq.read_table(path)
+        else:
+            want = set(columns)
+            with pq.ParquetFile(path) as pf:
+                t = pf.read(columns=[n for n in pf.schema_arrow.names if n in want])
     except (pa.ArrowException, OSError, ValueError) as e:
         raise LogError(f"{path}: not a readable Parquet file ({_one_line(e)})") from None
     md_raw = t.schema.metadata or {}
@@ -816,15 +821,21 @@ def journal_path(path: str | os.PathLike[str]) -> Path:
 
 
 def read_table(
-    path: str | os.PathLike[str], *, topic: str | None = None, recover: bool | None = None
+    path: str | os.PathLike[str],
+    *,
+    topic: str | None = None,
+    recover: bool | None = None,
+    columns: Collection[str] | None = None,
 ) -> Table:
     """Read a table written by ``write_table`` or ``TelemetryWriter`` (format by extension).
 
     ``topic`` selects the MCAP channel (default: the only one, else "telemetry"); for Parquet and CSV
     it must match the stored topic if given. ``recover`` (MCAP only): read an MCAP file without its
     summary section (an interrupted write) up to its last complete chunk; the default does so for
-    journals (``*.partial.mcap``) only. A recovered table says so in ``Table.note``. Raises
-    ``LogError`` for a missing, truncated or malformed file or an unknown extension."""
+    journals (``*.partial.mcap``) only. A recovered table says so in ``Table.note``. ``columns``:
+    return only those of these names the file holds, in file order (Parquet then reads no other
+    column, which is much faster for a wide table). Raises ``LogError`` for a missing, truncated or
+    malformed file or an unknown extension."""
     p = Path(path)
     ext = _format_of(p)
     if not p.is_file():
@@ -832,14 +843,18 @@ def read_table(
     try:
         if ext == ".mcap":
             rec = p.name.endswith(_JOURNAL_SUFFIX) if recover is None else recover
-            return _read_mcap(p, topic, rec)
-        t = _read_parquet(p) if ext == ".parquet" else _read_csv(p)
+            t = _read_mcap(p, topic, rec)
+        else:
+            t = _read_parquet(p, columns) if ext == ".parquet" else _read_csv(p)
     except OSError as e:
         raise LogError(f"{p}: cannot read ({_one_line(e)})") from None
     except MemoryError:
         raise LogError(f"{p}: too large to read into memory") from None
     if topic is not None and topic != t.topic:
         raise LogError(f"{p}: holds topic {t.topic!r}, not {topic!r}")
+    if columns is not None and ext != ".parquet":
+        want = set(columns)
+        t = Table({k: v for k, v in t.columns.items() if k in want}, t.metadata, t.topic, t.note)
     return t
 
 

@@ -116,7 +116,7 @@ def _run_once(spec: RunSpec) -> tuple[Any, Any, Any]:
     sc = get(str(p["scenario"]))
     if "terrain.name" in p:
         sc = replace(sc, terrain=terrain_args(p))
-    plan = plan_of(p, g)
+    plan = plan_of(p, g, spec.plan_data)
     if plan is not None:
         sc = replace(sc, plan=lambda geom: list(plan))
     cp = controller_params(p)
@@ -261,21 +261,35 @@ def _local(specs: list[RunSpec], workers: int) -> Iterator[tuple[RunSpec, dict[s
     import multiprocessing as mp
 
     # spawn: fresh interpreters, nothing inherited from the driver (threads, MuJoCo state)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-        pending: dict[Future[dict[str, Any]], RunSpec] = {ex.submit(execute_run, s): s for s in specs}
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    s = pending.pop(f)
-                    try:
-                        yield s, f.result()
-                    except Exception as e:  # the worker process died (a crash, not a failing run)
-                        yield s, {"run_id": s.run_id, "status": "failed", "wall_s": None,
-                                  "error": f"worker died: {_error_line(e)}"}  # fmt: skip
-        finally:
-            for f in pending:
-                f.cancel()
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    pending: dict[Future[dict[str, Any]], RunSpec] = {ex.submit(execute_run, s): s for s in specs}
+    finished = False
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                s = pending.pop(f)
+                try:
+                    out = f.result()
+                except Exception as e:  # the worker process died (a crash, not a failing run)
+                    out = {"run_id": s.run_id, "status": "failed", "wall_s": None,
+                           "error": f"worker died: {_error_line(e)}"}  # fmt: skip
+                yield s, out
+        finished = True
+    finally:
+        if not finished:  # interrupted (Ctrl-C, an error in the driver): the runs in flight are lost
+            _terminate(ex)
+        ex.shutdown(wait=finished, cancel_futures=True)
+
+
+def _terminate(ex: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now: the runs already handed to them would otherwise finish first."""
+    term = getattr(ex, "terminate_workers", None)  # Python >= 3.14
+    if term is not None:
+        term()
+        return
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 def _ray(
@@ -428,16 +442,7 @@ def _record(spec: RunSpec, out: Mapping[str, Any], d: Path, version: str) -> dic
 
 
 def strict_json(obj: Any) -> str:
-    return json.dumps(_clean(obj), allow_nan=False, indent=1)
+    """``obj`` as strict, indented JSON (``trctl.io.strict_json``: non-finite numbers are ``null``)."""
+    from ...io.strict_json import dumps
 
-
-def _clean(o: Any) -> Any:
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.generic):
-        return _clean(o.item())
-    return o
+    return dumps(obj, indent=1)
