@@ -183,7 +183,7 @@ def test_bad_columns_raise_before_anything_is_written(tmp_path, cols):
     assert list(tmp_path.iterdir()) == []
 
 
-_HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_json_values"}
+_HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_encode_cdr"}
 
 
 @pytest.mark.parametrize("ext", FORMATS)
@@ -216,33 +216,59 @@ def test_write_is_atomic_when_a_column_fails_to_encode_midway(tmp_path, ext, mon
     assert _same(logs.read_table(p).columns, good)
 
 
-def test_mcap_is_strict_json_with_schema_and_log_time_from_time_column(tmp_path):
+def test_mcap_is_ros2_cdr_that_a_standard_decoder_reads_with_log_time_from_time_column(tmp_path):
+    """Foxglove and PlotJuggler decode ``ros2msg``/``cdr`` channels; so does mcap_ros2's decoder, an
+    implementation independent of trctl's numpy encoder."""
     from mcap.reader import make_reader
 
+    decoder = pytest.importorskip("mcap_ros2.decoder")
     cols = {
         "time": np.array([0.0, 0.125, np.nan, 0.375]),
-        "x": np.array([np.nan, np.inf, -np.inf, 1.0]),
-        "k": np.array([1, 2, 3, 4]),
+        "x": np.array([np.nan, np.inf, -np.inf, -0.0]),
+        "k": np.array([1, 2, -(2**63), 2**63 - 1]),
         "f": np.array([True, False, True, True]),
+        "Bad Name,1": np.array([1.5, 2.5, 3.5, 4.5]),
     }
     p = logs.write_table(tmp_path / "run.mcap", cols, metadata={"rover": "osr"})
-
-    def no_constants(c):
-        raise AssertionError(f"non-JSON constant {c}")
-
     with p.open("rb") as fh:
-        r = make_reader(fh)
-        msgs = list(r.iter_messages(topics=["telemetry"]))
-        (schema, channel, _), *_ = msgs
-        assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-        js = json.loads(schema.data)
-        assert js["type"] == "object" and list(js["properties"]) == list(cols)
-        assert js["properties"]["f"]["type"] == "boolean" and js["properties"]["k"]["type"] == "integer"
-        rows = [json.loads(m.data, parse_constant=no_constants) for _, _, m in msgs]
-        assert [m.log_time for _, _, m in msgs] == [0, 125_000_000, 125_000_000, 375_000_000]
-        assert rows[0]["x"] == "NaN" and rows[1]["x"] == "Infinity" and rows[2]["x"] == "-Infinity"
-        assert rows[3] == {"time": 0.375, "x": 1.0, "k": 4, "f": True}
-        assert {m.name: m.metadata for m in r.iter_metadata()}["trctl"] == {"rover": "osr"}
+        r = make_reader(fh, decoder_factories=[decoder.DecoderFactory()])
+        msgs = list(r.iter_decoded_messages(topics=["telemetry"]))
+        schema, channel, _, _ = msgs[0]
+        assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+        assert schema.name == "trctl_msgs/msg/Row"
+        text = schema.data.decode()
+        assert "float64 time" in text and "int64 k" in text and "bool f" in text and "bad_name_1" in text
+        assert [m.log_time for _, _, m, _ in msgs] == [0, 125_000_000, 125_000_000, 375_000_000]
+        d = [m for *_, m in msgs]
+        assert np.isnan(d[0].x) and d[1].x == np.inf and d[2].x == -np.inf and np.signbit(d[3].x)
+        assert [m.k for m in d] == cols["k"].tolist() and [m.f for m in d] == cols["f"].tolist()
+        assert d[3].time == 0.375 and d[2].bad_name_1 == 3.5
+        md = {m.name: m.metadata for m in r.iter_metadata()}
+        assert md["trctl"] == {"rover": "osr"}
+        assert json.loads(md["trctl.format"]["names"]) == list(cols)
+    assert _same(cols, logs.read_table(p).columns)
+
+
+def test_mcap_files_of_earlier_versions_json_rows_still_read(tmp_path):
+    from mcap.writer import Writer
+
+    p = tmp_path / "old.mcap"
+    with p.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        schema = {"type": "object", "properties": {"t": {}, "x": {}, "k": {}, "f": {}},
+                  "x-trctl-dtypes": ["float64", "float64", "int64", "bool"]}  # fmt: skip
+        sid = w.register_schema("trctl.telemetry", "jsonschema", json.dumps(schema).encode())
+        cid = w.register_channel("telemetry", "json", sid)
+        w.add_metadata("trctl", {"rover": "curiosity"})
+        for i, x in enumerate([1.5, "NaN", "-Infinity"]):
+            row = {"t": i / 8, "x": x, "k": i, "f": i == 1}
+            w.add_message(cid, log_time=i, data=json.dumps(row).encode(), publish_time=i)
+        w.finish()
+    t = logs.read_table(p)
+    assert t.metadata == {"rover": "curiosity"} and t.columns["k"].tolist() == [0, 1, 2]
+    assert t.columns["x"][0] == 1.5 and np.isnan(t.columns["x"][1]) and t.columns["x"][2] == -np.inf
+    assert t.columns["f"].tolist() == [False, True, False]
 
 
 def test_csv_is_readable_by_plain_csv_tools(tmp_path):
@@ -403,3 +429,340 @@ def test_summary_duration_and_distance_are_spans_even_out_of_order():
     cols = {"time": np.array([3.0, 1.0, np.nan, 2.0]), "odometry": np.array([0.2, np.nan, 0.5, 0.1])}
     s = summarize(cols)
     assert s["duration_s"] == 2.0 and s["distance_m"] == pytest.approx(0.4)
+
+
+# ---------------------------------------------------------------------------------------- hostile files
+def _one_line_logerror(p: Path) -> str:
+    with pytest.raises(logs.LogError) as e:
+        logs.read_table(p)
+    msg = str(e.value)
+    assert msg.startswith(str(p)) and "\n" not in msg
+    return msg
+
+
+def test_non_object_json_metadata_is_a_one_line_error_in_read_and_info(tmp_path):
+    """Issue 9 #3: ``trctl.metadata = [1, 2]`` in Parquet or ``# metadata: 5`` in a CSV raised TypeError."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "m.parquet"
+    pq.write_table(pa.table({"a": [1.0]}).replace_schema_metadata({"trctl.metadata": "[1, 2]"}), p)
+    assert "metadata" in _one_line_logerror(p)
+    c = tmp_path / "m.csv"
+    logs.write_table(c, {"a": np.array([1.0])}, metadata={"k": "v"})
+    c.write_text(c.read_text().replace('# metadata: {"k": "v"}', "# metadata: 5"))
+    assert "metadata" in _one_line_logerror(c)
+    c2 = tmp_path / "deep.csv"
+    c2.write_text(c.read_text().replace("# metadata: 5", "# metadata: " + "[" * 100_000))
+    _one_line_logerror(c2)
+    for f in (p, c):
+        r = CliRunner().invoke(main, ["info", str(f)])
+        assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)
+        assert len(r.output.strip().splitlines()) == 1 and r.output.startswith("Error:")
+
+
+def test_csv_fields_over_the_csv_module_limit_are_read(tmp_path):
+    """Issue 9 #4: ``_csv.Error: field larger than field limit (131072)``."""
+    import csv
+
+    limit = csv.field_size_limit()
+    long_name = "x" * 200_000
+    p = tmp_path / "plain.csv"
+    p.write_text(f"time,{long_name}\n0.0,1.5\n")
+    t = logs.read_table(p)
+    assert list(t.columns) == ["time", long_name] and t.columns[long_name][0] == 1.5
+    p.write_text('time,note\n0.0,"' + "1" * 200_000 + '"\n')
+    assert logs.read_table(p).columns["note"][0] == float("1" * 200_000)
+    q = logs.write_table(tmp_path / "trctl.csv", {long_name: np.array([2.5])})
+    assert list(logs.read_table(q).columns) == [long_name]
+    assert csv.field_size_limit() == limit  # the process-wide limit is restored
+
+
+def test_non_utf8_parquet_column_name_is_a_one_line_error(tmp_path):
+    """Issue 9 #5: ``UnicodeDecodeError`` in ``trctl info``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "u.parquet"
+    pq.write_table(pa.table({"qqqzz": np.zeros(3)}), p, store_schema=False)
+    p.write_bytes(p.read_bytes().replace(b"qqqzz", b"\xff\xfeqzz"))
+    assert "UTF-8" in _one_line_logerror(p)
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code == 1 and len(r.output.strip().splitlines()) == 1 and "UTF-8" in r.output
+
+
+def test_duplicate_parquet_column_names_are_an_error_not_a_lost_column(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = tmp_path / "d.parquet"
+    pq.write_table(pa.Table.from_arrays([pa.array([1.0]), pa.array([2.0])], names=["a", "a"]), p)
+    assert "duplicate" in _one_line_logerror(p)
+
+
+def test_info_json_is_strict_for_huge_odometry(tmp_path):
+    """Issue 9 #10: odometry +-1e308 gave ``"distance_m": Infinity``."""
+    cols = _synthetic_run()
+    cols["odometry"][:200] = -1e308
+    cols["odometry"][200:] = 1e308
+    p = logs.write_table(tmp_path / "big.parquet", cols)
+    r = CliRunner().invoke(main, ["info", str(p), "--json"])
+    assert r.exit_code == 0, r.output
+
+    def no_constants(c):
+        raise AssertionError(f"non-JSON constant {c}")
+
+    d = json.loads(r.output, parse_constant=no_constants)
+    assert d["distance_m"] is None
+
+
+def test_write_json_is_strict_and_atomic(tmp_path):
+    from trctl.io.files import write_json
+
+    p = write_json(tmp_path / "s.json", {"a": np.float64("nan"), "b": [np.inf, 1.5], "c": np.arange(2)})
+    assert json.loads(p.read_text(), parse_constant=lambda c: pytest.fail(c)) == {"a": None, "b": [None, 1.5],
+                                                                               "c": [0, 1]}  # fmt: skip
+    with pytest.raises(TypeError):
+        write_json(p, {"x": object()})
+    assert json.loads(p.read_text())["c"] == [0, 1] and [q.name for q in tmp_path.iterdir()] == ["s.json"]
+
+
+@pytest.mark.parametrize("variant", ["crlf", "bom", "bom+crlf"])
+def test_trctl_csv_with_crlf_or_bom_reads_as_trctl_csv(tmp_path, variant):
+    """Issue 9 #11: such files were read as plain CSV with a misleading message."""
+    cols = _random_table(30, seed=3)
+    p = logs.write_table(tmp_path / "run.csv", cols, metadata={"rover": "osr"}, topic="t")
+    raw = p.read_bytes()
+    if "crlf" in variant:
+        raw = raw.replace(b"\n", b"\r\n")
+    if "bom" in variant:
+        raw = b"\xef\xbb\xbf" + raw
+    p.write_bytes(raw)
+    t = logs.read_table(p)
+    assert _same(cols, t.columns) and t.metadata == {"rover": "osr"} and t.topic == "t"
+    p.write_bytes(raw.replace(b"trctl-csv 1", b"trctl-csv 9"))
+    assert "version" in _one_line_logerror(p)
+
+
+def test_plain_csv_with_bom_keeps_the_first_column_name(tmp_path):
+    p = tmp_path / "s.csv"
+    p.write_bytes(b"\xef\xbb\xbftime,beta\r\n0.0,0.1\r\n")
+    assert list(logs.read_table(p).columns) == ["time", "beta"]
+
+
+_SLOW_WRITER = """
+import sys, time
+import numpy as np
+from trctl.io import logs
+real = logs._encode_arrow
+def slow(name, a):
+    print("writing", flush=True)
+    time.sleep(60)
+    return real(name, a)
+logs._encode_arrow = slow
+logs.write_table(sys.argv[1], {"a": np.zeros(3)})
+"""
+
+
+def _src_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(Path(__file__).parents[1] / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def test_a_killed_write_leaves_a_hidden_temp_file_that_the_next_write_removes(tmp_path):
+    """Issue 9 #11: killed writes left ``.tmp`` files behind for good."""
+    import signal
+    import subprocess
+    import sys
+
+    p = tmp_path / "run.parquet"
+    proc = subprocess.Popen([sys.executable, "-c", _SLOW_WRITER, str(p)], stdout=subprocess.PIPE,
+                            env=_src_env())  # fmt: skip
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"writing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    left = [q.name for q in tmp_path.iterdir()]
+    assert len(left) == 1 and left[0].startswith(".run.parquet.trctl-") and left[0].endswith(".tmp")
+    assert not p.exists()
+    other_host = ".run.parquet.trctl-otherhost_999999-abc.tmp"  # another host's writer may be alive
+    (tmp_path / other_host).write_text("")
+    logs.write_table(p, {"a": np.ones(2)})
+    assert sorted(q.name for q in tmp_path.iterdir()) == [other_host, "run.parquet"]
+
+
+# ---------------------------------------------------------------------------------------- streaming
+def test_telemetry_writer_streams_records_and_blocks_to_every_format(tmp_path):
+    cols = _random_table(500, seed=9)
+    for ext in FORMATS:
+        p = tmp_path / f"s{ext}"
+        with logs.TelemetryWriter(p, metadata={"rover": "osr"}, topic="tlm", sync_interval=1e-3) as w:
+            for i in range(200):
+                w.write({k: a[i].item() for k, a in cols.items()})
+            w.write({k: a[200:] for k, a in cols.items()})
+            assert logs.journal_path(p).exists() and not p.exists()
+        assert not logs.journal_path(p).exists() and w.rows == 500
+        t = logs.read_table(p)
+        assert _same(cols, t.columns) and t.metadata == {"rover": "osr"} and t.topic == "tlm", ext
+
+
+def test_telemetry_writer_keeps_a_readable_journal_on_error_and_refuses_to_overwrite_it(tmp_path):
+    p = tmp_path / "run.parquet"
+    with pytest.raises(RuntimeError), logs.TelemetryWriter(p) as w:
+        for i in range(50):
+            w.write({"time": i / 8, "x": float(i), "ok": i % 2 == 0})
+        raise RuntimeError("the simulation failed")
+    assert not p.exists()
+    t = logs.read_table(logs.journal_path(p))
+    assert t.columns["x"].tolist() == list(range(50)) and t.columns["ok"].dtype == np.bool_
+    with pytest.raises(ValueError, match="journal of an interrupted run"):
+        logs.TelemetryWriter(p)
+    r = CliRunner().invoke(main, ["info", str(p)])
+    assert r.exit_code == 1 and "partial.mcap" in r.output
+    with pytest.raises(ValueError, match="columns differ"), logs.TelemetryWriter(tmp_path / "b.mcap") as w:
+        w.write({"a": 1.0})
+        w.write({"b": 1.0})
+
+
+def test_truncated_mcap_is_an_error_unless_recovering(tmp_path):
+    cols = _random_table(3000, seed=2)
+    p = tmp_path / "run.mcap"
+    with logs.TelemetryWriter(p, sync_interval=1e-9) as w:  # a chunk per write
+        for s in range(0, 3000, 500):
+            w.write({k: a[s : s + 500] for k, a in cols.items()})
+    raw = p.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) * 2 // 3])
+    assert "--recover" in _one_line_logerror(cut)
+    t = logs.read_table(cut, recover=True)
+    n = t.n_rows
+    assert 500 <= n < 3000 and n % 500 == 0 and "recovered" in t.note
+    assert _same({k: a[:n] for k, a in cols.items()}, t.columns)
+    r = CliRunner().invoke(main, ["info", str(cut), "--recover", "--json"])
+    assert r.exit_code == 0 and json.loads(r.output)["samples"] == n
+
+
+_STREAMER = """
+import sys, time
+from trctl.io.logs import TelemetryWriter
+with TelemetryWriter(sys.argv[1]) as w:
+    i = 0
+    print("started", flush=True)
+    while True:
+        w.write({"i": i, "wall": time.time(), "x": i * 0.5, "flag": i % 3 == 0})
+        i += 1
+        time.sleep(0.0005)
+"""
+
+
+def test_sigkill_at_random_moments_loses_at_most_the_last_second(tmp_path):
+    """Deliver 2: a real SIGKILL at a random moment; the journal reads back as an exact prefix of what
+    was written, ending at most about a second (the sync interval) before the kill."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rng = np.random.default_rng(7)
+    for trial in range(4):
+        p = tmp_path / f"k{trial}.parquet"
+        proc = subprocess.Popen([sys.executable, "-c", _STREAMER, str(p)], stdout=subprocess.PIPE,
+                                env=_src_env())  # fmt: skip
+        assert proc.stdout is not None and proc.stdout.readline().strip() == b"started"
+        started_at = time.time()
+        time.sleep(rng.uniform(0.3, 3.0))
+        killed_at = time.time()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        j = logs.journal_path(p)
+        assert j.exists() and not p.exists()
+        t = logs.read_table(j)
+        c = t.columns
+        n = t.n_rows
+        assert c["i"].tolist() == list(range(n)) and (c["x"] == 0.5 * c["i"]).all()
+        assert (c["flag"] == (c["i"] % 3 == 0)).all()
+        if n:
+            assert killed_at - c["wall"][-1] < 1.0 + 0.5, (trial, killed_at - c["wall"][-1])
+        else:  # nothing synced yet: only possible within the first second
+            assert killed_at - started_at < 1.5 and list(c) == ["i", "wall", "x", "flag"]
+        r = CliRunner().invoke(main, ["info", str(j)])
+        assert r.exit_code == 0 and "recovered" in r.output
+
+
+# ---------------------------------------------------------------------------------------- verb outputs
+def _no_run(*a, **k):
+    raise AssertionError("the simulation ran before its destination was checked")
+
+
+@pytest.mark.parametrize(
+    "case", ["missing-folder", "unknown-ext", "unrelated-summary", "plot-is-out", "folder"]
+)
+def test_simulate_checks_every_destination_before_the_work(tmp_path, monkeypatch, case):
+    """Issue 9 #9: ``--out /nonexistent/x.parquet`` failed with a traceback after the whole simulation;
+    the ``.json`` summary overwrote any file of that name."""
+    import trctl.sim.scenarios as scenarios
+
+    monkeypatch.setattr(scenarios, "run_scenario", _no_run)
+    out = tmp_path / "x.parquet"
+    args = ["simulate", "--scenario", "dome-straight", "--out", str(out)]
+    if case == "missing-folder":
+        args[-1] = str(tmp_path / "nonexistent" / "x.parquet")
+    elif case == "unknown-ext":
+        args[-1] = str(tmp_path / "x.txt")
+    elif case == "unrelated-summary":
+        (tmp_path / "x.json").write_text('{"mine": 1}')
+    elif case == "plot-is-out":
+        args += ["--plot", str(out)]
+    else:
+        (tmp_path / "d.parquet").mkdir()
+        args[-1] = str(tmp_path / "d.parquet")
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code in (1, 2) and isinstance(r.exception, SystemExit), r.output
+    assert len([ln for ln in r.output.splitlines() if ln.startswith("Error")]) == 1, r.output
+    if case == "unrelated-summary":
+        assert (tmp_path / "x.json").read_text() == '{"mine": 1}' and not out.exists()
+
+
+def test_simulate_writes_atomically_a_summary_that_overwrites_no_unrelated_file(tmp_path):
+    out = tmp_path / "x.npz"
+    args = ["simulate", "--scenario", "dome-straight", "--length-scale", "0.05", "--out", str(out)]
+    for _ in range(2):  # the second run replaces its own summary, as it may
+        r = CliRunner().invoke(main, args)
+        assert r.exit_code == 0, r.output
+    side = tmp_path / "x.json"
+    d = json.loads(side.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert d["summary_of"] == "x.npz" and d["scenario"] == "dome-straight" and d["steps"]
+    with np.load(out, allow_pickle=False) as z:
+        assert len(z.files) > 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json", "x.npz", "x.sensors.parquet"]
+    before = side.read_text()  # another output of the same stem would overwrite x.npz's summary
+    r = CliRunner().invoke(main, [*args[:-1], str(tmp_path / "x.parquet")])
+    assert r.exit_code == 1 and "not the trctl simulate summary of x.parquet" in r.output
+    assert side.read_text() == before and not (tmp_path / "x.parquet").exists()
+
+
+def test_simulate_killed_leaves_no_partial_output(tmp_path):
+    """Issue 9 #9: a killed ``simulate --out x.npz`` left a 0-byte file."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rng = np.random.default_rng(11)
+    out = tmp_path / "x.npz"
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "simulate", "--scenario",
+           "dome-straight", "--length-scale", "0.05", "--out", str(out)]  # fmt: skip
+    for _ in range(2):
+        proc = subprocess.Popen(cmd, env=_src_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.5, 4.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        visible = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+        if out.exists():  # the kill came after the telemetry was complete
+            with np.load(out, allow_pickle=False) as z:
+                assert len(z.files) > 3
+        else:
+            assert visible == []
+    r = CliRunner().invoke(main, cmd[3:])
+    assert r.exit_code == 0, r.output
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # stale temporaries removed

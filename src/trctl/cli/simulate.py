@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -10,7 +11,24 @@ import numpy as np
 
 from .options import load_geometry, with_geometry
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "sidecar_path"]
+
+
+def sidecar_path(out: Path) -> Path:
+    """The JSON step summary beside ``out``: ``out`` with the suffix ``.json`` (``telemetry.json``)."""
+    return out.with_suffix(".json")
+
+
+def _replaceable_sidecar(p: Path, out: Path) -> bool:
+    """Whether the existing ``p`` is a summary that ``trctl simulate`` wrote for ``out`` (or, from an
+    earlier version, for an output it did not name): only such a file may be replaced."""
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return False
+    if not (isinstance(d, dict) and "scenario" in d and "steps" in d):
+        return False
+    return d.get("summary_of", out.name) == out.name
 
 
 @click.command("simulate", short_help="Run one scenario or drive-sequence file on the physics testbed.")
@@ -46,18 +64,21 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
     (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
-    and the sensor log the controller read (gyro, attitude, suspension, steering, currents, steps; the
-    schema of ``trctl replay --help``, the controller parameters in its metadata): ``trctl replay`` on
-    it reproduces the run's commands.
+    ``OUT`` with the suffix ``.json`` (an existing file of that name that is not the summary of this
+    output, ``summary_of``, is never overwritten), and the sensor log the controller read (gyro,
+    attitude, suspension, steering, currents, steps; the schema of ``trctl replay --help``, the
+    controller parameters in its metadata): ``trctl replay`` on it reproduces the run's commands.
 
     ``--plan FILE`` drives a drive-sequence file (its rover, TRCTL/wheelie commands and steps) on the
     scenario's terrain and plant, or without ``--scenario`` on ``--terrain`` / ``--terrain-file``;
     ``--no-trctl`` / ``--no-wheelie`` keep TRCTL / suppression off for the whole sequence.
     ``--rover``/``--geometry``: any rover, reversed ones too (a sequence file names its own); the plant
     is ``--plant`` scaled to it, with the geometry file's ``[plant]`` table applied
-    (``PlantConfig.for_geometry_file``)."""
+    (``PlantConfig.for_geometry_file``). Every destination is checked before the simulation runs, and
+    each file is written atomically."""
     from ..analysis.compare import wheelie_counts
-    from ..io.logs import write_table
+    from ..io.files import OutputError, atomic_path, atomic_write, check_destination, write_json
+    from ..io.logs import FORMATS, write_table
     from ..io.strict_json import dumps
     from ..sim.drive import telemetry_table
     from ..sim.mujoco import PlantConfig
@@ -67,6 +88,30 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         raise click.UsageError("give --scenario, --plan or both")
     if (terrain_name or terrain_file) and plan_file is None:
         raise click.UsageError("--terrain and --terrain-file go with --plan")
+    out = Path(out_path)
+    side = sidecar_path(out)
+    sens = (
+        Path(sensors_path)
+        if sensors_path
+        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
+    )
+    try:  # every destination is checked before the simulation, not after it
+        if not out.name.lower().endswith((*FORMATS, ".npz")):
+            raise OutputError(f"{out}: unknown output format; use {', '.join((*FORMATS, '.npz'))}")
+        if not sens.name.lower().endswith(FORMATS):
+            raise OutputError(f"{sens}: unknown log format; use {', '.join(FORMATS)}")
+        inputs = [plan_file, terrain_file, geometry_file]
+        check_destination(out, inputs, what="telemetry output")
+        check_destination(sens, [*inputs, out], what="sensor log")
+        check_destination(side, [*inputs, out, sens], what="summary")
+        if side.exists() and not _replaceable_sidecar(side, out):
+            raise OutputError(
+                f"{side}: exists and is not the trctl simulate summary of {out.name}; it is not overwritten"
+            )
+        if plot_path:
+            check_destination(plot_path, [*inputs, out, sens, side], what="plot")
+    except OutputError as e:
+        raise click.ClickException(str(e)) from None
     kw: dict = {}
     g = load_geometry(preset, geometry_file)
     try:
@@ -101,32 +146,28 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
                             length_scale=length_scale, **kw)  # fmt: skip
     except ValueError as e:  # a rover or terrain the physics testbed cannot build
         raise click.ClickException(str(e)) from None
-    out = Path(out_path)
-    summary = {"scenario": sc.name, "approximation": sc.approximation, "trctl": trctl_on,
-               "wheelie_suppression": wheelie, "plant": cfg.name, "rover": g.name, "run": run_idx,
-               "plan": plan_file,
-               "steps": r.steps}  # fmt: skip
-    if out.suffix.lower() == ".npz":
-        np.savez_compressed(out, allow_pickle=False, **r.samples)
-    else:
-        md = {k: v if isinstance(v, str) else dumps(v) for k, v in summary.items() if k != "steps"}
-        try:
-            write_table(out, telemetry_table(r), metadata=md)
-        except ValueError as e:
-            raise click.ClickException(str(e)) from None
-    sens = (
-        Path(sensors_path)
-        if sensors_path
-        else out.with_name(f"{out.stem}.sensors{'.parquet' if out.suffix.lower() == '.npz' else out.suffix}")
-    )
+    summary = {"summary_of": out.name, "scenario": sc.name, "approximation": sc.approximation,
+               "trctl": trctl_on, "wheelie_suppression": wheelie, "plant": cfg.name, "rover": g.name,
+               "run": run_idx, "plan": plan_file, "steps": r.steps}  # fmt: skip
+    md = {
+        k: v if isinstance(v, str) else dumps(v)
+        for k, v in summary.items()
+        if k not in ("steps", "summary_of")
+    }
     smd = {"scenario": sc.name, "rover": r.geometry_name, "plant": plant, "run": dumps(run_idx),
            "params": dumps(r.options.controller_params().to_dict())}  # fmt: skip
     try:
+        if out.suffix.lower() == ".npz":
+            with atomic_write(out) as f:
+                np.savez_compressed(f, allow_pickle=False, **r.samples)
+        else:
+            write_table(out, telemetry_table(r), metadata=md)
         write_table(sens, r.sensors, metadata=smd, topic="sensors")
+        write_json(side, summary)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
-    side = out.with_suffix(".json")
-    side.write_text(dumps(summary, indent=1))
+    except OSError as e:
+        raise click.ClickException(f"{out}: cannot write ({e.strerror or e})") from None
     s = r.samples
     m = s["driving"]
     load, torque = s["resultant"][m].mean(), np.abs(s["torque"][m]).mean()
@@ -142,5 +183,6 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         from ..analysis.wheelie_plot import plot_time_history
 
         title = f"{sc.name}, TRCTL {'on' if trctl_on else 'off'}, suppression {'on' if wheelie else 'off'}"
-        plot_time_history({sc.name: r}, Path(plot_path), title=title)
+        with atomic_path(plot_path) as tmp:
+            plot_time_history({sc.name: r}, tmp, title=title)
         click.echo(f"wrote {plot_path}")

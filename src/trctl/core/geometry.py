@@ -311,7 +311,7 @@ class RoverGeometry:
     def load(cls, path: str | Path) -> RoverGeometry:
         """Load from a TOML file (keys as the dataclass fields, SI units, optional ``[geometry]`` table;
         a ``[plant]`` table is left to ``trctl.sim.mujoco.PlantConfig.for_geometry_file``)."""
-        from .config import load_config
+        from .config import load_config, reported
 
         p = Path(path)
         data = load_config(p, "geometry")
@@ -319,7 +319,9 @@ class RoverGeometry:
         data = {k: v for k, v in data.items() if not (k == "plant" and isinstance(v, dict))}
         if "geometry" in data and isinstance(data["geometry"], dict) and len(data) == 1:
             data = data["geometry"]
-        return cls.from_dict(data, source=str(p))
+        with reported(p, "geometry"):
+            return cls.from_dict(data, source=str(p))
+        raise AssertionError("unreachable")  # reported() re-raises; for type checkers
 
     def save(self, path: str | Path) -> None:
         """Write as TOML (full float precision, so the identities survive a round trip)."""
