@@ -766,3 +766,39 @@ def test_simulate_killed_leaves_no_partial_output(tmp_path):
     r = CliRunner().invoke(main, cmd[3:])
     assert r.exit_code == 0, r.output
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # stale temporaries removed
+
+
+def test_simulate_streams_its_telemetry_so_a_kill_leaves_a_readable_journal(tmp_path):
+    """Deliver 2 for ``simulate``: the controller's records stream to ``OUT.partial.mcap`` (synced each
+    second); a SIGKILL leaves it readable by ``trctl info``, a later run does not overwrite it, and a
+    finished run leaves only its outputs."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("mujoco")
+    out = tmp_path / "x.parquet"
+    j = logs.journal_path(out)
+    cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "simulate", "--scenario",
+           "complex-terrain", "--length-scale", "0.6", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=_src_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while not j.exists() and time.monotonic() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.1)
+    time.sleep(2.5)  # past at least one sync
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    if proc.returncode != -signal.SIGKILL or out.exists():
+        pytest.skip("the run finished before the kill (a slow machine)")
+    assert j.exists()
+    t = logs.read_table(j).columns["time"]
+    assert len(t) > 8 and np.all(np.diff(t) > 0)
+    r = CliRunner().invoke(main, ["info", str(j)])
+    assert r.exit_code == 0, r.output
+    again = CliRunner().invoke(main, cmd[3:])
+    assert again.exit_code == 1 and "journal" in again.output and j.exists()
+    j.unlink()
+    done = CliRunner().invoke(main, [*cmd[3:7], "0.1", *cmd[8:]])
+    assert done.exit_code == 0, done.output
+    assert out.exists() and not j.exists()

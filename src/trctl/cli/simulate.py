@@ -141,11 +141,28 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
         cfg = PlantConfig.for_geometry_file(g, geometry_file, plant)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
+    # the controller's records stream to a journal beside the output (flushed and fsynced each second,
+    # readable by trctl info after a crash); the finished run replaces it with the full table
+    stream = None
+    if out.suffix.lower() != ".npz":
+        from ..io.logs import TelemetryWriter, journal_path
+
+        try:
+            stream = TelemetryWriter(
+                out, metadata={"scenario": sc.name, "rover": g.name, "run": str(run_idx)}
+            )
+        except (OutputError, ValueError) as e:
+            raise click.ClickException(str(e)) from None
     try:
         r, p = run_scenario(sc, geom=g, plant=cfg, trctl=trctl_on, wheelie=wheelie, run=run_idx,
-                            length_scale=length_scale, **kw)  # fmt: skip
+                            length_scale=length_scale, on_record=stream.write if stream else None,
+                            **kw)  # fmt: skip
     except ValueError as e:  # a rover or terrain the physics testbed cannot build
+        if stream is not None:
+            stream.abort()
         raise click.ClickException(str(e)) from None
+    if stream is not None:
+        stream.abort()  # the journal finished; it goes once the full table is written
     summary = {"summary_of": out.name, "scenario": sc.name, "approximation": sc.approximation,
                "trctl": trctl_on, "wheelie_suppression": wheelie, "plant": cfg.name, "rover": g.name,
                "run": run_idx, "plan": plan_file, "steps": r.steps}  # fmt: skip
@@ -164,6 +181,8 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
             write_table(out, telemetry_table(r), metadata=md)
         write_table(sens, r.sensors, metadata=smd, topic="sensors")
         write_json(side, summary)
+        if stream is not None:
+            journal_path(out).unlink(missing_ok=True)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     except OSError as e:

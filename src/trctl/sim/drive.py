@@ -201,6 +201,7 @@ class _Loop:
         self.faults = SensorFaults(o.faults, t0=plant.time, seed=o.fault_seed) if o.faults else None
         self.out: ControllerOutput | None = None  # the command in force (held when a sample is lost)
         self.vo = VOSource(o.vo, plant.time) if o.vo is not None else None
+        self.on_record: Callable[[Mapping[str, Any]], None] | None = None
 
     def cycle(self, step: DriveStep | None, psi: np.ndarray | None = None):
         """One control cycle; ``psi`` overrides the steering targets (steering phase)."""
@@ -231,6 +232,8 @@ class _Loop:
             self.inputs.append(x)
             self.out = self.ctrl.step(x)
             self.records.append(self.out.telemetry)
+            if self.on_record is not None:
+                self.on_record(self.out.telemetry)
             self.driving.append(bool(self.out.driving))
         out = self.out
         assert out is not None
@@ -280,13 +283,16 @@ def run_drive(
     options: DriveOptions | None = None,
     *,
     progress: Callable[[float], None] | None = None,
+    on_record: Callable[[Mapping[str, Any]], None] | None = None,
 ) -> DriveResult:
     """Execute ``plan`` on ``plant`` (already placed and settled) through ``trctl.Controller`` and record
     it (module docstring). ``progress``, if given, is called with the distance driven (m) after each
-    control cycle."""
+    control cycle; ``on_record`` with each telemetry record as the controller makes it (to stream it,
+    ``trctl.io.logs.TelemetryWriter``)."""
     o = options or DriveOptions()
     g = plant.geom
     L = _Loop(plant, o)
+    L.on_record = on_record
     steps: list[dict] = []
     queue: list[Primitive] = list(plan)
     step_id = 0

@@ -16,7 +16,7 @@ sensor noise, like the repeated runs of Sec. 3.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -266,6 +266,7 @@ def run_scenario(
     length_scale: float = 1.0,
     progress: Callable[[float], None] | None = None,
     options: DriveOptions | None = None,
+    on_record: Callable[[Mapping[str, Any]], None] | None = None,
     plan: list[Primitive] | None = None,
     terrain: Any = None,
     soft_below: float = 0.7,
@@ -276,7 +277,8 @@ def run_scenario(
     pose and noise depend on ``run``. ``plan`` (primitives, e.g. of a sequence file:
     ``trctl.sim.sequences.primitives``) replaces the scenario's drive, ``terrain`` (a
     ``trctl.terrain.Terrain``) its terrain. ``soft_below``: surfaces of lower friction get the soft soil
-    contact (``patches_from_terrain``; 0 keeps every surface hard, for sensitivity studies)."""
+    contact (``patches_from_terrain``; 0 keeps every surface hard, for sensitivity studies). ``on_record``:
+    as for ``run_drive``."""
     sc = get(scenario) if isinstance(scenario, str) else scenario
     g = geom or RoverGeometry.preset("curiosity")
     cfg = PlantConfig.for_geometry(g, plant) if isinstance(plant, str) else plant
@@ -299,7 +301,7 @@ def run_scenario(
         plan = [Arc(a.length * length_scale, a.delta_heading * length_scale) if isinstance(a, Arc) else a
                 for a in plan]  # fmt: skip
     o = options or DriveOptions(trctl=trctl, wheelie=wheelie)
-    res = run_drive(p, plan, o, progress=progress)
+    res = run_drive(p, plan, o, progress=progress, on_record=on_record)
     res.samples["tile_zone"] = (
         _tile_zone(terr, res.samples["position"])
         if sc.tiles_only
