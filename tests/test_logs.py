@@ -17,7 +17,7 @@ from hypothesis.extra import numpy as hnp
 
 from trctl.analysis.summary import summarize, wheelie_events
 from trctl.cli import main
-from trctl.io import logs
+from trctl.io import logs, mcap_io
 from trctl.io import telemetry as tl
 
 FORMATS = [".parquet", ".csv", ".mcap"]
@@ -184,6 +184,7 @@ def test_bad_columns_raise_before_anything_is_written(tmp_path, cols):
 
 
 _HOOKS = {".parquet": "_encode_arrow", ".csv": "_csv_strings", ".mcap": "_encode_cdr"}
+_HOOK_MODULES = {".parquet": logs, ".csv": logs, ".mcap": mcap_io}
 
 
 @pytest.mark.parametrize("ext", FORMATS)
@@ -192,7 +193,7 @@ def test_write_is_atomic_when_a_column_fails_to_encode_midway(tmp_path, ext, mon
     good = _random_table(100, seed=5)
     logs.write_table(p, good)
     before = p.read_bytes()
-    real = getattr(logs, _HOOKS[ext])
+    real = getattr(_HOOK_MODULES[ext], _HOOKS[ext])
     seen: list[str] = []
 
     def failing(name, a):
@@ -201,7 +202,7 @@ def test_write_is_atomic_when_a_column_fails_to_encode_midway(tmp_path, ext, mon
             raise RuntimeError(f"cannot encode {name}")
         return real(name, a)
 
-    monkeypatch.setattr(logs, _HOOKS[ext], failing)
+    monkeypatch.setattr(_HOOK_MODULES[ext], _HOOKS[ext], failing)
     with pytest.raises(RuntimeError, match="cannot encode"):
         logs.write_table(p, _random_table(100, seed=6))
     assert len(seen) == 40  # it failed in the middle of the table
