@@ -249,9 +249,10 @@ def markdown(summary: dict[str, Any], meta: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot_cdfs(loads: dict[tuple[str, str], np.ndarray], fig_dir: Path) -> list[Path]:
-    """CDFs of the per-sample resultant load: one panel per case, the main algorithms; and the gain
-    sweep on the courses."""
+def plot_cdfs(quant: dict[str, list[float]], fig_dir: Path) -> list[Path]:
+    """CDFs of the per-sample resultant load, drawn from its quantiles (``"case/label"`` -> the 0, 1,
+    ..., 100th percentiles): one panel per case with the main algorithms; and the gain sweep on the
+    courses."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -264,15 +265,19 @@ def plot_cdfs(loads: dict[tuple[str, str], np.ndarray], fig_dir: Path) -> list[P
              "tf_unsigned": ("C4", "-."), "tf_resultant_g0.25": ("C8", "-"), "tf_resultant_g1": ("C1", "-"),
              "tf_resultant_g2": ("C5", "-")}  # fmt: skip
     out = []
+
+    def curve(ax: Any, key: str, label: str, name: str | None = None) -> float:
+        q = quant.get(key)
+        if not q:
+            return 0.0
+        c, ls = style[label]
+        ax.plot(q, np.linspace(0.0, 1.0, len(q)), color=c, ls=ls, lw=1.2, label=name or label)
+        return float(q[int(0.99 * (len(q) - 1))])
+
     fig, axs = plt.subplots(2, 2, figsize=(9.0, 6.5))
     for ax, case in zip(axs.ravel(), CASES, strict=True):
-        for label in main:
-            x = loads.get((case, label))
-            if x is None or not x.size:
-                continue
-            xs = np.sort(x)
-            c, ls = style[label]
-            ax.plot(xs, np.arange(1, xs.size + 1) / xs.size, color=c, ls=ls, lw=1.2, label=label)
+        hi = max([curve(ax, f"{case}/{label}", label) for label in main] + [1.0])
+        ax.set_xlim(0.0, 1.15 * hi)  # to the 99th percentile: planar's rare spikes would squash the rest
         ax.set_title(case)
         ax.set_xlabel("resultant load per wheel-sample (N)")
         ax.set_ylabel("cumulative fraction")
@@ -287,13 +292,7 @@ def plot_cdfs(loads: dict[tuple[str, str], np.ndarray], fig_dir: Path) -> list[P
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
     for label in ["adaptive", "tf_resultant_g0.25", "tf_resultant", "tf_resultant_g1", "tf_resultant_g2",
                   "tf_traction", "tf_unsigned"]:  # fmt: skip
-        x = loads.get(("course", label))
-        if x is None or not x.size:
-            continue
-        xs = np.sort(x)
-        c, ls = style[label]
-        name = "tf_resultant_g0.5" if label == "tf_resultant" else label
-        ax.plot(xs, np.arange(1, xs.size + 1) / xs.size, color=c, ls=ls, lw=1.2, label=name)
+        curve(ax, f"course/{label}", label, "tf_resultant_g0.5" if label == "tf_resultant" else label)
     ax.set_xlabel("resultant load per wheel-sample (N)")
     ax.set_ylabel("cumulative fraction")
     ax.set_title("Procedural complex courses: torque-feedback gain sweep")
@@ -317,7 +316,14 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--out", default="/tmp/algorithm_study")
     ap.add_argument("--fig-dir", default="docs/figures")
+    ap.add_argument("--replot", metavar="RESULTS_JSON", help="only redraw the figures and the table of a run")
     a = ap.parse_args()
+    if a.replot:
+        data = json.loads(Path(a.replot).read_text())
+        figs = plot_cdfs(data["load_quantiles"], Path(a.fig_dir))
+        print(markdown(data["summary"], data["meta"]))
+        print("wrote", ", ".join(map(str, figs)))
+        return
     from tqdm import tqdm
 
     from trctl.io.strict_json import dumps
@@ -377,7 +383,7 @@ def main() -> None:
             indent=1,
         )  # fmt: skip
     )
-    figs = plot_cdfs(pooled, Path(a.fig_dir))
+    figs = plot_cdfs(quant, Path(a.fig_dir))
     print(markdown(summary, meta))
     wrote = ", ".join(map(str, [out / "results.json", *figs]))
     print(f"{len(runs)} drives ({len(errors)} failed) in {wall:.0f} s wall, {meta['compute_s']:.0f} s "
