@@ -186,14 +186,14 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
         out[case] = {}
         base = by.get((case, "adaptive"), {})
         for label in ALGORITHMS:
-            rs = by.get((case, label))
-            if not rs:
+            grp = by.get((case, label))
+            if not grp:
                 continue
-            ks = sorted(rs)
-            e: dict[str, Any] = {m: mean_ci([rs[k].get(m, math.nan) for k in ks]) for m in METRICS}
+            ks = sorted(grp)
+            e: dict[str, Any] = {m: mean_ci([grp[k].get(m, math.nan) for k in ks]) for m in METRICS}
             common = [k for k in ks if k in base]
             e["vs_adaptive"] = {
-                m: paired([base[k][m] for k in common], [rs[k][m] for k in common]) for m in PAIRED
+                m: paired([base[k][m] for k in common], [grp[k][m] for k in common]) for m in PAIRED
             }
             out[case][label] = e
     return out
