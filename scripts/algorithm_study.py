@@ -1,8 +1,8 @@
 """Beyond the paper (Sec. 7.1): planar vs TRCTL vs torque feedback vs measured velocity, quantified.
 
-Run once (about 20 minutes of compute on 2 shared cores with the defaults)::
+Run once (about 15 minutes of compute, 7.5 minutes wall, on 2 shared cores with the defaults)::
 
-    PYTHONPATH=src python scripts/algorithm_study.py [--courses 10] [--runs 2] [--workers 2]
+    PYTHONPATH=src python scripts/algorithm_study.py [--courses 16] [--runs 3] [--workers 2]
 
 It drives, on the MuJoCo testbed (``scarecrow`` plant, Curiosity geometry), every algorithm of
 ``ALGORITHMS`` below on
@@ -308,8 +308,8 @@ def plot_cdfs(quant: dict[str, list[float]], fig_dir: Path) -> list[Path]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--courses", type=int, default=10, help="procedural course seeds 0..N-1")
-    ap.add_argument("--runs", type=int, default=2, help="seeded runs of the dome, ramp and wheelie cases")
+    ap.add_argument("--courses", type=int, default=16, help="procedural course seeds 0..N-1")
+    ap.add_argument("--runs", type=int, default=3, help="seeded runs of the dome, ramp and wheelie cases")
     ap.add_argument("--course-length-scale", type=float, default=0.5)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--algorithms", default=",".join(ALGORITHMS))
