@@ -39,7 +39,9 @@ def ref_steps(drives: list[dict]) -> list[dict]:
             i += len(rows)
             if key < 0:
                 continue
-            out.append({w: [float(c[f"current_{w}"][r]) for r in rows if math.isfinite(c[f"current_{w}"][r])]
+            # Table 3 is over current magnitudes (a signed current counts by its size)
+            out.append({w: [abs(float(c[f"current_{w}"][r])) for r in rows
+                            if math.isfinite(c[f"current_{w}"][r])]
                         for w in WHEELS} | {"rows": rows, "drive": c})  # fmt: skip
     return out
 
@@ -337,7 +339,7 @@ def test_step_reductions_match_groupby(ids: list[int], vals: list[float]) -> Non
     c = {"step_id": np.asarray(ids, dtype=np.int64), "current_lf": np.asarray(vals[:n])}
     d = step_values(c)
     groups = [(k, [vals[i] for i in rows]) for k, rows in itertools.groupby(range(n), key=lambda i: ids[i])]
-    groups = [(k, [x for x in v if math.isfinite(x)]) for k, v in groups if k >= 0]
+    groups = [(k, [abs(x) for x in v if math.isfinite(x)]) for k, v in groups if k >= 0]  # magnitudes
     assert d.steps == len(groups) and list(d.step_id) == [k for k, _ in groups]
     for j, (_, v) in enumerate(groups):
         assert d.cur_n[j, 0] == len(v)

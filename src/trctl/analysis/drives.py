@@ -384,6 +384,7 @@ def step_values(c: Mapping[str, np.ndarray], *, path: str = "", file_bytes: int 
         if x is None:
             need(f"current {w}", f"current_{w.lower()}")
             continue
+        x = np.abs(x)  # a signed current (braking < 0, as motor controllers report it) counts by magnitude
         cur_mean[:, j], cur_sd[:, j], cur_max[:, j], cur_n[:, j] = g.mean_sd_max(x)
 
     sums: dict[str, np.ndarray] = {}

@@ -18,7 +18,8 @@ Definitions (the paper's where it gives one; the rest are stated here and in the
   time** (sample count times the drive's median sample period).
 - TRCTL step: more than half of the step's samples have ``f_trctl_active``.
 - currents (Table 3): per step and wheel, the mean and the sample SD (``ddof = 1``) of the finite
-  ``current_*`` samples of the step; "all": per step, the mean and the max over the six wheels of the
+  ``|current_*|`` samples of the step (magnitudes: a current logged with the torque's sign counts as
+  the load it is on the motor); "all": per step, the mean and the max over the six wheels of the
   step's per-wheel mean (steps with all six means). Before/after compared by a two-sided Welch t-test
   (``scipy.stats.ttest_ind(equal_var=False)``) on the per-step values, significant at alpha = 0.05.
   The paper does not name its test.

@@ -28,7 +28,7 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     max_correction = 0.5          # largest correction, fraction of the cap
 
     [torque_feedback]             # Sec. 7.1; used only with variant = "torque_feedback"
-    gain = 0.5                    # correction, fraction of the cap per (m g R_w / 6) of torque error
+    gain = 0.25                   # correction, fraction of the cap per (m g R_w / 6) of torque error
     max_correction = 0.2          # largest correction, fraction of the cap
     filter_tau = 0.5              # s, low-pass time constant of the correction
     mass = 900.0                  # kg, the whole rover (Curiosity-like; set your rover's)
@@ -237,7 +237,7 @@ class TorqueFeedbackParams:
     mass ``com_x``, ``com_y``, ``com_z`` (m from O, body axes), ``gravity`` (m/s^2), the motor model's
     ``torque_per_amp`` (N m/A at the wheel) and ``no_load_current`` (A), and the ``objective``."""
 
-    gain: float = 0.5
+    gain: float = 0.25
     max_correction: float = 0.2
     filter_tau: float = 0.5
     mass: float = 900.0
