@@ -801,3 +801,13 @@ def test_max_dt_shorter_than_the_control_period_is_refused():
     with pytest.raises(ValueError, match="max_dt"):
         ControllerParams(max_dt=0.05)
     assert ControllerParams(max_dt=0.05, control_period=0.02).max_dt == 0.05
+
+
+def test_an_arc_too_tight_for_o_to_move_is_rejected_not_timed_out_at_infinity():
+    """A length of 5e-324 m over 1 rad is a radius at which O does not move: the step is refused at
+    acceptance (its timeout would be length / 0), flagged through ``sample.step``."""
+    c = Controller(CUR)
+    with pytest.raises(ValueError, match="too small to drive"):
+        c.start_step(DriveStep(5e-324, 1.0))
+    out = c.step(ControllerSample(time=0.0, step=DriveStep(5e-324, 1.0)))
+    assert out.input_fault and not out.driving and np.all(out.theta_dot == 0.0)

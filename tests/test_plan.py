@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from trctl import terrain as T
@@ -144,6 +144,7 @@ _cmd = st.one_of(
 
 
 @given(st.lists(_cmd, min_size=1, max_size=12), st.booleans(), st.booleans(), st.text(max_size=20))
+@example([Arc(5e-324, 1.0)], True, True, "")  # a radius at which O cannot move: rejected, not infinite
 def test_any_sequence_round_trips_and_plans_to_strict_json(steps, trctl, wheelie, name):
     from trctl.io.strict_json import dumps
 

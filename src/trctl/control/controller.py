@@ -317,6 +317,8 @@ class Controller:
             raise ValueError(f"drive step: theta_dot_max {cap!r} rad/s exceeds the rover's cap {self.cap!r}")
         check_steering(self.geom, cmd)
         p = planar_rates(self.geom, cmd)  # raises for an ICR on a wheel centre
+        if not (step.is_turn_in_place or abs(p.xdot) > 0.0):  # a radius so small O would not move
+            raise ValueError(f"drive step: radius {step.radius!r} m is too small to drive as an arc")
         self._step, self._cmd, self._step_cap = step, cmd, cap
         self._goal = abs(step.delta_heading) if step.is_turn_in_place else abs(step.length)
         self._step_reject = ""
