@@ -59,6 +59,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..core.config import ConfigError, load_config
 from ..core.geometry import PRESETS, RoverGeometry
 from . import DriveStep  # the package's public name (wherever the controller layer keeps it)
 from .params import ControllerParams
@@ -192,12 +193,10 @@ class DriveSequence:
         """Read a sequence file; any problem raises ``SequenceError`` with one line."""
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise SequenceError(f"{p}: no such sequence file") from None
-        except (OSError, UnicodeDecodeError) as e:
-            raise SequenceError(f"{p}: cannot read ({e})") from None
-        return cls.loads(text, source=str(p), base=str(p.parent))
+            data = load_config(p, "sequence", syntax="toml")
+        except ConfigError as e:
+            raise SequenceError(str(e)) from None
+        return cls.from_dict(data, source=str(p), base=str(p.parent))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "sequence", base: str = ".") -> DriveSequence:

@@ -13,7 +13,6 @@ and URDF export.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .config import load_config
 from .geometry import WHEEL_NAMES, RoverGeometry
 
 __all__ = [
@@ -128,12 +128,7 @@ def load_points(path: str | Path) -> tuple[RoverGeometry, list[str], dict[str, A
     Returns the geometry, the notes of ``geometry_from_measured`` and the file's raw table. Every
     problem is a ``ValueError`` naming the file and the key."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{p}: no such points file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{p}: not valid TOML ({e})") from None
+    data = load_config(p, "points", syntax="toml")
     known = {"points", "axes", "wheel_radius", "theta_dot_max", "height_tolerance", *_OPTIONAL}
     unknown = sorted(set(data) - known)
     if unknown:

@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -48,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ..core import frames
+from ..core.config import load_config
 from ..core.optional import MissingExtra, require
 
 __all__ = [
@@ -132,12 +132,7 @@ def load_ros_map(path: str | Path | None) -> RosMap:
     if path is None:
         return RosMap()
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{p}: no such ROS map") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{p}: not valid TOML ({e})") from None
+    data = load_config(p, "ROS map", syntax="toml")
     t = data.get("ros")
     urdf_joints = data.get("joints")
     if t is None and isinstance(urdf_joints, dict):

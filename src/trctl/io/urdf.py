@@ -23,13 +23,13 @@ positive trctl angle of conventions §4), and the joint map that reads it back.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..core.config import load_config
 from ..core.geometry import RoverGeometry
 from ..core.linkage import MeasuredPoints, geometry_from_measured, linkage_points
 from ..core.optional import MissingExtra, require
@@ -51,12 +51,7 @@ def _yourdfpy() -> Any:
 def load_joint_map(path: str | Path) -> JointMap:
     """The ``[joints]`` table of a joint-map TOML (module docstring); ``ValueError`` naming the key."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{p}: no such joint map") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{p}: not valid TOML ({e})") from None
+    data = load_config(p, "joint map", syntax="toml")
     jm = data.get("joints")
     if not isinstance(jm, dict):
         raise ValueError(f"{p}: missing [joints] table (differential, bogies, drives, steering)")

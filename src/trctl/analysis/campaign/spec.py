@@ -42,11 +42,12 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
+
+from ...core.config import ConfigError, load_config
 
 __all__ = [
     "DEFAULTS",
@@ -228,11 +229,9 @@ def load_spec(path: str | Path) -> tuple[dict[str, Any], list[RunSpec]]:
     """Read and expand a spec file: (the ``[campaign]`` table, the runs). ``SpecError`` on any fault."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"{p}: no such spec file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise SpecError(f"{p}: not valid TOML ({e})") from None
+        data = load_config(p, "spec", syntax="toml")
+    except ConfigError as e:
+        raise SpecError(str(e)) from None
     try:
         return expand(data, base_dir=p.parent)
     except SpecError as e:
