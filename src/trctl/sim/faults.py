@@ -148,12 +148,10 @@ class SensorFaults:
             if not f.active(tt):
                 self._held.pop(k, None)
                 continue
-            s, count = self._one(k, f, s, tt, count)
+            s, count = self._one(k, f, s, count)
         return [s] * count
 
-    def _one(
-        self, k: int, f: Fault, s: ControllerSample, tt: float, count: int
-    ) -> tuple[ControllerSample, int]:
+    def _one(self, k: int, f: Fault, s: ControllerSample, count: int) -> tuple[ControllerSample, int]:
         kind = f.kind
         if kind == "gyro_bias" or (kind == "gyro_spike" and k not in self._held):
             if kind == "gyro_spike":
