@@ -782,12 +782,20 @@ def test_simulate_streams_its_telemetry_so_a_kill_leaves_a_readable_journal(tmp_
     out = tmp_path / "x.parquet"
     j = logs.journal_path(out)
     cmd = [sys.executable, "-c", "from trctl.cli import main; main()", "simulate", "--scenario",
-           "complex-terrain", "--length-scale", "0.6", "--out", str(out)]  # fmt: skip
+           "complex-terrain", "--length-scale", "1.0", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, env=_src_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.monotonic()
-    while not j.exists() and time.monotonic() - t0 < 120 and proc.poll() is None:
-        time.sleep(0.1)
-    time.sleep(2.5)  # past at least one sync
+    first = -1
+    while time.monotonic() - t0 < 120 and proc.poll() is None:  # until a second sync has grown it
+        try:
+            size = j.stat().st_size
+        except FileNotFoundError:
+            size = -1
+        if first < 0 < size:
+            first = size
+        elif 0 < first < size:
+            break
+        time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     if proc.returncode != -signal.SIGKILL or out.exists():
