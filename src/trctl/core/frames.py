@@ -94,6 +94,13 @@ def yaw_in(geom: RoverGeometry, yaw):
     return yaw + math.pi if geom.reversed else yaw
 
 
+def tilt_in(geom: RoverGeometry, roll, pitch):
+    """The user's roll and pitch as the internal body frame's (§9: both change sign); its own inverse."""
+    if not geom.reversed:
+        return roll, pitch
+    return -roll, -pitch
+
+
 def attitude_out(geom: RoverGeometry, roll, pitch, yaw_internal):
     """Roll, pitch, yaw of the internal body frame as the user's (§9, §10)."""
     if not geom.reversed:

@@ -117,10 +117,11 @@ def quasi_static_forces(
             A[:, 6 + row, cols] = np.where(side, my_b, 0.0)
         my_d = (C[2] - geom.Z_od) * d[0] - (C[0] - geom.X_od) * d[2]
         A[:, 8, cols] = np.where(_LEFT, my_d, -my_d)
-    r_ = np.broadcast_to(np.asarray(roll, dtype=float), (n,))
-    p_ = np.broadcast_to(np.asarray(pitch, dtype=float), (n,))
-    if geom.reversed:  # the internal frame is the user's turned about z: roll and pitch change sign
-        r_, p_ = -r_, -p_
+    r_, p_ = frames.tilt_in(
+        geom,
+        np.broadcast_to(np.asarray(roll, dtype=float), (n,)),
+        np.broadcast_to(np.asarray(pitch, dtype=float), (n,)),
+    )
     w = mass * gravity * np.stack([-np.sin(p_), np.cos(p_) * np.sin(r_), np.cos(p_) * np.cos(r_)], axis=1)
     b = np.zeros((n, 9))
     b[:, 0:3] = -w
