@@ -164,3 +164,13 @@ def test_a_stale_measured_velocity_falls_back_to_eq_10():
         out = c.step(ControllerSample(time=0.125 * k, step=step, velocity_fix=fix))
         src.append(out.telemetry["f_velocity_source"])
     assert src[1] == 1 and src[4] == 1 and src[5] == 0 and src[-1] == 0
+
+
+def test_a_current_sensor_failing_mid_step_stops_the_correction_at_once():
+    s = _samples(60, seed=4)
+    bad = [replace(x, current=(0.5, math.nan, 0.5, 0.5, 0.5, 0.5)) if k >= 30 else x for k, x in enumerate(s)]
+    base = _run(ControllerParams(), bad)
+    tf = _run(_tf_params(gain=2.0, filter_tau=0.5), bad)
+    assert any(not np.array_equal(a.theta_dot, b.theta_dot) for a, b in zip(base[:30], tf[:30], strict=True))
+    for a, b in zip(base[30:], tf[30:], strict=True):
+        assert np.array_equal(a.theta_dot, b.theta_dot)

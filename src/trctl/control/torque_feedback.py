@@ -20,9 +20,10 @@ design, stated here and in ``docs/user-guide.md`` §3:
    A wheel that should push harder than it does is sped up relative to the others: ``theta_dot_i + u_i``.
 5. **Guarantees kept**: no wheel is reversed against its feed-forward sense; if any command exceeds
    the cap all six are scaled down together (the motion stays one motion); the correction is applied
-   only on ADAPTIVE samples (planar fallbacks, turns in place and bad input get TRCTL's own output),
-   and not at all while any current is non-finite (a failed current sensor: ``failed``, the correction
-   decays to 0). With ``gain = 0`` the commands equal TRCTL's exactly.
+   only on ADAPTIVE samples (planar fallbacks, turns in place and bad input get TRCTL's own output, the
+   correction decaying meanwhile), and not at all while any current or contact angle is non-finite (a
+   failed current sensor: ``failed``; the correction restarts from 0). With ``gain = 0`` the commands
+   equal TRCTL's exactly.
 """
 
 from __future__ import annotations
@@ -146,7 +147,9 @@ class TorqueFeedback:
         else:
             target = [0.0] * 6
         u = self._u = [self._u[i] + a * (target[i] - self._u[i]) for i in range(6)]
-        if not apply:
+        if not apply or not ok:  # not TRCTL's sample, or nothing to trust: TRCTL's own rates
+            if not ok:
+                self._u = [0.0] * 6
             return TorqueFeedbackResult(td, desired, tau, [0.0] * 6, failed)
         out = []
         for i in range(6):
