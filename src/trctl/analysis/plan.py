@@ -77,7 +77,7 @@ def vo_slowdown(speed_ratio: float, stop_over_drive: float) -> float:
 @dataclass(frozen=True)
 class LogMeasure:
     """What ``measure_logs`` found in drive logs: ``speed_ratio`` (the mean over every active, moving
-    sample, ``trctl.telemetry.mean_speed_ratio``; ``speed_ratio_samples`` of them), the ``traverse_rate``
+    sample, ``trctl.io.telemetry.mean_speed_ratio``; ``speed_ratio_samples`` of them), the ``traverse_rate``
     (m/s: commanded odometry over the time a step was being driven), ``distance`` (m) and
     ``driving_time`` (s), and per mode (a log is "trctl" when TRCTL was active in most of its driving
     samples) the compressed telemetry volume of the controller's fields over the distance
@@ -400,7 +400,7 @@ def _log_files(paths: Iterable[str | Path]) -> list[tuple[Path, bool]]:
 def measure_logs(paths: Iterable[str | Path]) -> LogMeasure:
     """Speed ratio, traverse rate and per-mode Mbit/m over drive logs (trctl telemetry files, or
     folders of them), as the downlink tools of Sec. 4.2 did over recent drives (``LogMeasure``).
-    Raises ``ValueError`` (``trctl.logs.LogError``) with one line for a file that cannot be read, a
+    Raises ``ValueError`` (``trctl.io.logs.LogError``) with one line for a file that cannot be read, a
     named file that is not a drive log, or no drive log at all; other tables in a folder (the sensor
     logs ``trctl simulate`` writes beside its telemetry) are passed over."""
     from ..io import telemetry as tl

@@ -1,6 +1,6 @@
 """Replay a recorded sensor log through ``trctl.Controller`` and write its telemetry (``trctl replay``).
 
-Sensor log schema: a column table (CSV, Parquet or MCAP read by ``trctl.logs.read_table``; MCAP topic
+Sensor log schema: a column table (CSV, Parquet or MCAP read by ``trctl.io.logs.read_table``; MCAP topic
 ``sensors`` or the file's only topic), one row per 8 Hz sample, user frame (conventions §4, §6, §10):
 
 | column | unit | required | meaning |
@@ -16,7 +16,7 @@ Sensor log schema: a column table (CSV, Parquet or MCAP read by ``trctl.logs.rea
 | ``step_length`` | m | yes | the step's signed length L |
 | ``step_delta_heading`` | rad | yes | the step's delta heading (> 0 right); L = 0: turn in place |
 
-(1) absent or NaN: computed from the angles (``trctl.controller``, "calculated rates").
+(1) absent or NaN: computed from the angles (``trctl.control.controller``, "calculated rates").
 
 A step starts when ``(step_id, step_length, step_delta_heading)`` changes. A row whose primitive
 cannot be driven (both 0, non-finite, steering beyond limits) is rejected by the controller, flagged
@@ -77,7 +77,7 @@ class _RejectedStep:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Telemetry ``columns`` (``trctl.telemetry`` schema), the number of samples and the controller's
+    """Telemetry ``columns`` (``trctl.io.telemetry`` schema), the number of samples and the controller's
     internal-error count (0 unless a bug was caught by the never-raise guard)."""
 
     columns: dict[str, np.ndarray]

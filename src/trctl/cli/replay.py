@@ -56,7 +56,7 @@ log), else the defaults."""
     "--params",
     "params_file",
     type=click.Path(dir_okay=False),
-    help="Controller parameter TOML (trctl.params; else the log's, else defaults).",
+    help="Controller parameter TOML (trctl.control.params; else the log's, else defaults).",
 )
 @click.option(
     "--topic", default=None, help="MCAP topic of the sensor log (default: the only one, or 'sensors')."

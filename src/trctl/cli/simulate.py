@@ -61,7 +61,7 @@ def simulate(scenario: str | None, plan_file: str | None, terrain_name: str | No
              out_path: str, sensors_path: str | None, plot_path: str | None, preset: str,
              geometry_file: str | None) -> None:  # fmt: skip
     """Run one scenario on the physics testbed and write its telemetry: the controller's 8 Hz records
-    (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.logs.write_table``
+    (paper Table 1 names) plus the plant's ground truth per cycle, via ``trctl.io.logs.write_table``
     (``.parquet``, ``.csv`` or ``.mcap`` by extension; ``trctl info FILE`` summarises it), or with a
     ``.npz`` name the 16 Hz plant samples (one array per signal). A JSON step summary goes beside it,
     ``OUT`` with the suffix ``.json`` (an existing file of that name that is not the summary of this

@@ -17,7 +17,7 @@ A parameter file has up to three tables, every key optional (a missing key keeps
     velocity_source = "flat_ground"  # "flat_ground" (eq 10) | "measured" (VO fixes, trctl.control.velocity)
     velocity_max_age = 2.0        # s, a measured velocity older than this falls back to eq 10
 
-    [wheelie]                     # Sec. 3 and 6; see trctl.wheelie
+    [wheelie]                     # Sec. 3 and 6; see trctl.control.wheelie
     enabled = true
     angle_threshold = 0.0873      # rad (5 deg), |rho| onset threshold
     rate_threshold = 0.0175       # rad/s (1 deg/s), |rho_dot| onset threshold, in the lifting sense
@@ -180,7 +180,7 @@ def _validate(cls: type, data: dict[str, Any], source: str, spec: dict[str, _Spe
 
 @dataclass(frozen=True)
 class WheelieParams:
-    """Wheelie detection and suppression (paper Sec. 3, 6; ``trctl.wheelie``). Units: rad, rad/s, A;
+    """Wheelie detection and suppression (paper Sec. 3, 6; ``trctl.control.wheelie``). Units: rad, rad/s, A;
     gains and ``max_correction`` are fractions of the wheel-rate cap."""
 
     enabled: bool = True

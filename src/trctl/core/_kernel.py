@@ -530,7 +530,7 @@ def _rates_screen(S, m):
 
 @_jit
 def _rules(S, u, Rw, cap, planar_td, planar_xdot, planar_wz, pk, td):
-    """Rules 2-4 of ``trctl.rates`` for column u, sample by sample; returns (xdot, zdot, omega_z,
+    """Rules 2-4 of ``trctl.core.rates`` for column u, sample by sample; returns (xdot, zdot, omega_z,
     limiting wheel, all six failed, fallback, scaled) and leaves the rates in ``td``."""
     T = TILE
     lim_cap = cap * (1.0 + CAP_TOL)
@@ -667,7 +667,7 @@ def rates_batch(
     fallback,
     scaled,
 ):
-    """Sec. 2.7 steps (1) and (2) with the cap rules of ``trctl.rates``, every sample, into the
+    """Sec. 2.7 steps (1) and (2) with the cap rules of ``trctl.core.rates``, every sample, into the
     ``*_out`` arrays and ``failed`` (N, 6), ``fallback``, ``scaled`` (N,)."""
     n = beta.shape[0]
     T = TILE

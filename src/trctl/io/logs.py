@@ -1,7 +1,7 @@
 """Log files of column tables (telemetry runs): Parquet, CSV and MCAP, chosen by extension.
 
 A table is ``dict[str, np.ndarray]`` of equal-length 1-D float64, int64 or bool columns (the
-telemetry of ``trctl.telemetry``, or any other). Every format round-trips it exactly — values
+telemetry of ``trctl.io.telemetry``, or any other). Every format round-trips it exactly — values
 (NaN, +-inf and -0.0 included), dtypes and column order — together with a ``dict[str, str]`` of
 metadata and a topic name:
 

@@ -18,7 +18,7 @@ false`` (the planar, double-Ackermann baseline).
 Between cycles the loop samples the plant at ``sample_hz`` (16 Hz) into a preallocated buffer of raw
 MuJoCo rows (``Plant.read``), decoded to trctl frames in one vectorised pass at the end
 (``Plant.decode``); the controller's telemetry records (paper Table 1 field names) come back as
-``DriveResult.telemetry``, ready for ``trctl.logs.write_table``.
+``DriveResult.telemetry``, ready for ``trctl.io.logs.write_table``.
 """
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ class DriveResult:
     (lm, lr, rm, rr), ``eta`` (N, 6) contact angles (NaN when not driving), ``cycle`` (N,) index of
     the telemetry record in force.
     ``steps``: per step a dict (kind, commanded length / delta heading, achieved, duration, timeout).
-    ``telemetry``: column table of the controller's 8 Hz records (``trctl.telemetry`` fields).
+    ``telemetry``: column table of the controller's 8 Hz records (``trctl.io.telemetry`` fields).
     ``sensors``: the controller's inputs, one row per cycle, in ``trctl replay``'s sensor-log schema
     (``sensor_columns``): replaying them reproduces ``telemetry``'s commands.
     """
@@ -470,7 +470,7 @@ def sensor_columns(samples: Sequence[ControllerSample]) -> dict[str, np.ndarray]
 
 def telemetry_table(result: DriveResult) -> dict[str, np.ndarray]:
     """The controller's 8 Hz telemetry (paper Table 1 field names) with the plant's ground truth at
-    each cycle appended as extra columns, for ``trctl.logs.write_table``: ``sim_time``, ``sim_x``,
+    each cycle appended as extra columns, for ``trctl.io.logs.write_table``: ``sim_time``, ``sim_x``,
     ``sim_y``, ``sim_z`` (world, m), ``driving``, and per wheel (Table 1 suffixes) ``load_*``
     (resultant ground force, N), ``hub_*`` (hub load cell, N), ``normal_*`` (N), ``drive_torque_*`` (N m),
     ``wheel_rate_*``

@@ -195,7 +195,7 @@ class KinematicRun:
 
     # ---------------------------------------------------------------- output
     def to_table(self) -> dict[str, np.ndarray]:
-        """Flat columns (one per scalar signal) for Parquet/CSV (``trctl.logs.write_table``)."""
+        """Flat columns (one per scalar signal) for Parquet/CSV (``trctl.io.logs.write_table``)."""
         c: dict[str, np.ndarray] = {"s": self.s, "time": self.t}
         for k, a in enumerate("xyz"):
             c[f"{a}"] = self.position[:, k]
@@ -240,7 +240,7 @@ class KinematicRun:
         }
 
     def save(self, path: Any) -> Any:
-        """Write ``to_table()`` with ``trctl.logs.write_table`` (format by extension)."""
+        """Write ``to_table()`` with ``trctl.io.logs.write_table`` (format by extension)."""
         from ..io.logs import write_table
 
         return write_table(path, self.to_table(), metadata=self.metadata(), topic="kinematic")

@@ -53,7 +53,7 @@ class KinematicDrive:
     metadata: dict[str, str] = field(default_factory=dict)
 
     def save(self, path: str | Path) -> Path:
-        """Write the telemetry with ``trctl.logs.write_table`` (format by extension)."""
+        """Write the telemetry with ``trctl.io.logs.write_table`` (format by extension)."""
         from ..io.logs import write_table
 
         return write_table(path, self.telemetry, metadata=self.metadata)
