@@ -468,19 +468,11 @@ def mean_speed_ratio(
     Table 1's field (the like-for-like comparison with the paper's 0.899). ``return_count=True``
     returns ``(mean, samples used)``.
     """
-    if all(n in columns for n in (*wheel_fields("f_wheel_rate_cmd"), *wheel_fields("f_wheel_rate_ack"))):
-        r, use = _active_moving(columns)
-        if clipped:
-            r = clip_speed_ratio(r)
-    elif "f_trctl_speed_ratio" in columns:
-        r = np.asarray(columns["f_trctl_speed_ratio"], dtype=np.float64)
-        use = np.isfinite(r)
-        if "f_trctl_active" in columns:
-            use &= np.asarray(columns["f_trctl_active"], dtype=bool)
-    else:
-        raise KeyError("mean_speed_ratio: needs f_wheel_rate_cmd_*/f_wheel_rate_ack_* or f_trctl_speed_ratio")
-    n = int(use.sum())
-    m = float(r[use].mean()) if n else math.nan
+    r, _ = speed_ratio_samples(columns)
+    if clipped:  # a no-op on the logged f_trctl_speed_ratio, which Table 1 already clips
+        r = clip_speed_ratio(r)
+    n = int(r.size)
+    m = float(r.mean()) if n else math.nan
     return (m, n) if return_count else m
 
 
