@@ -144,6 +144,46 @@ def test_records_to_columns_non_strict_appends_extra_fields():
     assert list(cols)[-1] == "my_gain" and cols["my_gain"].dtype == np.int64
 
 
+def _controller_records(n: int) -> list[tl.TelemetryRecord]:
+    from trctl.control.record import LAYOUT
+
+    rng = np.random.default_rng(3)
+    out = []
+    for k in range(n):
+        v = {f"f_contact_angle_{s}": float(x) for s, x in zip(SUFFIX_ORDER, rng.normal(size=6), strict=True)}
+        v.update(time=0.125 * k, step_id=k // 3, f_contact_fail_rm=bool(k % 2), limiting_wheel=k % 6)
+        out.append(LAYOUT.record(v))
+    return out
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 7, 9])
+def test_record_columns_in_chunks_equal_records_to_columns_of_all(n):
+    recs = _controller_records(n)
+    acc = tl.RecordColumns(chunk=3)
+    for r in recs:
+        acc.append(r)
+    got = acc.columns()
+    want = tl.records_to_columns(recs) if recs else tl.empty_columns(0)
+    assert len(acc) == n and list(got) == list(want)
+    for k, a in want.items():
+        assert got[k].dtype == a.dtype and np.array_equal(got[k], a, equal_nan=True), k
+    acc.append(recs[0] if recs else tl.empty_record())  # appending after columns() goes on
+    assert len(acc.columns()["time"]) == n + 1
+
+
+def test_record_columns_refuse_a_bad_value_in_a_group_naming_the_field():
+    from trctl.control.record import LAYOUT
+
+    recs = _controller_records(4) + [LAYOUT.record({"f_contact_fail_lf": math.nan})]
+    with pytest.raises(ValueError, match="f_contact_fail_lf"):
+        tl.records_to_columns(recs)
+    ragged = tl.TelemetryRecord(tuple(v[:-1] if isinstance(v, tuple) else v for v in recs[0].values_), LAYOUT)
+    with pytest.raises(ValueError):
+        tl.records_to_columns([recs[1], ragged])
+    with pytest.raises(ValueError, match="chunk"):
+        tl.RecordColumns(chunk=0)
+
+
 @given(st.floats(-1e3, 1e3), st.floats(0.01, 2.0))
 def test_cm_s_conversions_invert_each_other(rate, R_w):
     v = tl.rate_to_cm_s(rate, R_w)

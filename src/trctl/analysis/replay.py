@@ -106,7 +106,7 @@ def replay(
     ``trctl.io.logs.TelemetryWriter.write``, which streams it to disk). Raises ``ValueError`` naming the
     first missing or non-numeric column, or for an empty table; the per-sample controller itself never
     raises."""
-    from ..io.telemetry import records_to_columns
+    from ..io.telemetry import RecordColumns
 
     missing = [c for c in SENSOR_COLUMNS if c not in columns]
     if missing:
@@ -126,7 +126,7 @@ def replay(
 
     ctl = Controller(geom, params)
     steps: dict[tuple[float, float, float], DriveStep | _RejectedStep | None] = {}
-    records = []
+    records = RecordColumns()
     t0 = time.perf_counter()
     for i in range(n):
         key = (L["step_id"][i], L["step_length"][i], L["step_delta_heading"][i])
@@ -146,7 +146,7 @@ def replay(
         if sink is not None:
             sink(rec)
     seconds = time.perf_counter() - t0
-    return ReplayResult(records_to_columns(records), n, ctl.internal_errors, seconds)
+    return ReplayResult(records.columns(), n, ctl.internal_errors, seconds)
 
 
 def _step_of(sid: float, length: float, dh: float) -> DriveStep | _RejectedStep | None:

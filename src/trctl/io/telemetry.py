@@ -37,6 +37,7 @@ __all__ = [
     "TELEM_MODE_ROVER",
     "TELEM_MODE_WORLD",
     "TABLE1_SPEED_RATIO_RANGE",
+    "RecordColumns",
     "TelemetryRecord",
     "clip_speed_ratio",
     "cm_s_to_m_s",
@@ -359,12 +360,70 @@ def _columns_of_records(records: Sequence[TelemetryRecord]) -> dict[str, np.ndar
     by_slot: list[Any] = list(zip(*(r.values_ for r in records), strict=True))
     for j, sl in enumerate(lay.slots):
         if not isinstance(sl, str):  # a group: transpose its sequences into one column per field
-            by_slot[j] = list(zip(*by_slot[j], strict=True))
+            by_slot[j] = _group_columns(by_slot[j], len(sl))
     out = {}
     for f in FIELDS:
         j, i = lay.index[f.name]
         out[f.name] = _column(f.name, by_slot[j] if i < 0 else by_slot[j][i], f.np_dtype)
     return out
+
+
+class RecordColumns:
+    """Telemetry records collected into a column table as they come (``append``), holding at most
+    ``chunk`` records as objects: every ``chunk`` records become typed columns (``records_to_columns``,
+    strict) and are let go, so a long log costs column memory (about 0.8 kB a record) rather than
+    thousands of small Python objects per second of driving, which the garbage collector would scan
+    again and again. ``columns()`` gives the table of everything appended (``empty_columns(0)`` for
+    none); the records must all carry the schema's fields only."""
+
+    __slots__ = ("_chunk", "_records", "_parts", "_n")
+
+    def __init__(self, chunk: int = 256) -> None:
+        if not chunk >= 1:
+            raise ValueError(f"chunk: must be >= 1, got {chunk!r}")
+        self._chunk = int(chunk)
+        self._records: list[Mapping[str, Any]] = []
+        self._parts: list[dict[str, np.ndarray]] = []
+        self._n = 0
+
+    def append(self, record: Mapping[str, Any]) -> None:
+        """Add one ``record`` (a ``TelemetryRecord`` or a mapping of field names)."""
+        recs = self._records
+        recs.append(record)
+        self._n += 1
+        if len(recs) >= self._chunk:
+            self._flush()
+
+    def __len__(self) -> int:
+        return self._n
+
+    def _flush(self) -> None:
+        if self._records:
+            self._parts.append(records_to_columns(self._records))
+            self._records = []
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The column table of every record appended so far, in ``FIELDS`` order, declared dtypes."""
+        self._flush()
+        parts = self._parts
+        if not parts:
+            return empty_columns(0)
+        if len(parts) > 1:
+            self._parts = parts = [{k: np.concatenate([p[k] for p in parts]) for k in parts[0]}]
+        return dict(parts[0])
+
+
+def _group_columns(seqs: Sequence[Sequence[Any]], k: int) -> list[Any]:
+    """The ``k`` columns of a group slot's per-record sequences ``seqs``: one (N, k) numeric array
+    made in a single pass and cut into columns; anything else (ragged, non-numeric, out of int64)
+    transposed item by item, so that ``_column`` names the field at fault."""
+    try:
+        a = np.array(seqs)
+    except (ValueError, TypeError, OverflowError):
+        a = None
+    if a is None or a.shape != (len(seqs), k) or a.dtype.kind not in "biuf":
+        return list(zip(*seqs, strict=True))
+    return [a[:, i] for i in range(k)]
 
 
 def stack_wheels(columns: Mapping[str, np.ndarray], prefix: str) -> np.ndarray:

@@ -79,7 +79,7 @@ def drive_sequence(
     base = params or seq.controller_params()
     dt = 1.0 / control_hz
     far = float(np.hypot(g.user_wheel_positions[:, 0], g.user_wheel_positions[:, 1]).max())
-    records: list[dict[str, Any]] = []
+    records = tl.RecordColumns()
     extra: list[tuple[float, float, float, float]] = []  # sim_x, sim_y, sim_z, sim_s per record
     steps: list[dict[str, Any]] = []
     ctrl: Controller | None = None
@@ -96,7 +96,7 @@ def drive_sequence(
         assert ctrl is not None
         st, t = _drive_leg(leg, g, terrain, ctrl, t, dt, far, spacing, timeout_factor, records, extra)
         steps.append(st)
-    cols = tl.records_to_columns(records) if records else tl.empty_columns(0)
+    cols = records.columns()
     ex = np.array(extra, dtype=np.float64).reshape(-1, 4)
     cols.update(sim_x=ex[:, 0], sim_y=ex[:, 1], sim_z=ex[:, 2], sim_s=ex[:, 3])
     md = {
@@ -109,7 +109,7 @@ def drive_sequence(
 
 
 def _drive_leg(leg: Leg, g: RoverGeometry, terrain: Terrain, ctrl: Controller, t: float, dt: float,
-               far: float, spacing: float, timeout_factor: float, records: list,
+               far: float, spacing: float, timeout_factor: float, records: tl.RecordColumns,
                extra: list) -> tuple[dict[str, Any], float]:  # fmt: skip
     ds = leg.step
     cmd = ds.command()
