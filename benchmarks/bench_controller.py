@@ -197,14 +197,20 @@ class Replayed:
     def __init__(self, solver: SampleSolver) -> None:
         self.real, self.results, self.k, self.recording = solver, [], 0, True
 
-    def solve(self, *a, **kw):
+    def _replay(self, real, *a, **kw):
         if self.recording:
-            r = self.real.solve(*a, **kw)
+            r = real(*a, **kw)
             self.results.append(r)
             return r
         r = self.results[self.k]
         self.k += 1
         return r
+
+    def solve(self, *a, **kw):
+        return self._replay(self.real.solve, *a, **kw)
+
+    def solve_lists(self, *a, **kw):
+        return self._replay(self.real.solve_lists, *a, **kw)
 
 
 def shell_alone(g: RoverGeometry, base, step: DriveStep, ss: list[ControllerSample]) -> np.ndarray:

@@ -33,7 +33,7 @@ def test_sample_solver_equals_batch_functions(preset, radius, direction, rates, 
     cmd = DriveCommand(radius, direction)
     rng = np.random.default_rng(seed)
     k = g.R_w * g.theta_dot_max / 0.04
-    solver = SampleSolver(g)
+    solver, twin = SampleSolver(g), SampleSolver(g)  # twin: the list form, on its own buffers
     p = planar_rates(g, cmd)
     for _ in range(20):
         f = dict(
@@ -47,6 +47,13 @@ def test_sample_solver_equals_batch_functions(preset, radius, direction, rates, 
         fb = corrupt(rng, rng.normal(0, 0.1, 6))
         res = solver.solve(cmd, f["omega"], float(f["beta"]), float(f["beta_dot"]), f["rho"], f["rho_dot"],
                            f["psi"], fb, rates=rates)  # fmt: skip
+        lf, lb = twin.solve_lists(cmd, f["omega"], float(f["beta"]), float(f["beta_dot"]), f["rho"],
+                                  f["rho_dot"], f["psi"], fb, rates)  # fmt: skip
+        np.testing.assert_array_equal(lf, [*res.eta.tolist(), *res.theta_dot.tolist(), res.xdot, res.zdot,
+                                           res.omega_z, float(res.limiting_wheel)])  # fmt: skip
+        assert type(lf) is list and type(lb) is list
+        assert lb == [*res.contact_failed.tolist(), *res.inputs_valid.tolist(), *res.rate_failed.tolist(),
+                      res.fallback, res.scaled]  # fmt: skip
         s = RoverState(**f)
         ca = contact_angles(g, s, cmd, fallback=fb)
         np.testing.assert_array_equal(res.eta, ca.eta)  # one sample in: no sample axis out

@@ -67,6 +67,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from operator import truediv
 from typing import Any
 
 import numpy as np
@@ -77,7 +78,7 @@ from ..core.contact import contact_angles_for_velocity
 from ..core.geometry import WHEEL_NAMES, RoverGeometry
 from ..core.rates import wheel_rates
 from ..core.rotations import world_rates
-from ..core.sample import SampleResult, SampleSolver
+from ..core.sample import SampleSolver
 from ..core.state import DriveCommand, RoverState
 from ..io.telemetry import TelemetryRecord, empty_record, wheel_fields
 from .params import Algorithm, ControllerParams, ControlMode, TelemMode, Variant, VelocitySource
@@ -186,8 +187,10 @@ def scalar_speed_ratio(td: Sequence[float], ref: Sequence[float]) -> float:
     commanded against its planar direction counts negative), the slowest commanded wheel dropped (a
     zero planar speed counts as slowest), the median of the other five. The scalar twin of
     ``trctl.io.telemetry.speed_ratio`` (same sign, tie and zero rules; checked in tests)."""
+    if len(td) != 6 or len(ref) != 6:
+        raise ValueError(f"speed ratio: six commanded and six planar rates, got {len(td)} and {len(ref)}")
     if 0.0 not in ref:  # no zero planar speed (the usual case): a C-level pass per step
-        ratios = [a / b for a, b in zip(td, ref, strict=True)]
+        ratios = list(map(truediv, td, ref))
         mags = list(map(abs, td))
         del ratios[mags.index(min(mags))]  # the first of equally slow wheels, like a stable sort
         ratios.sort()
@@ -381,7 +384,7 @@ class Controller:
         self._integrate(self._clock_tick(t, dt_ok))
         driving = self._manage_step(s.step)
         res = self._solve(cy, driving)
-        state_ok = all(res.inputs_valid.tolist())  # a Python list: numpy's .all() costs more on six
+        state_ok = all(res[1][6:12])  # every wheel's inputs valid
         if not state_ok:
             faults.append("bad state input")
         cy.input_fault = input_fault = bool(faults)
@@ -397,29 +400,14 @@ class Controller:
     # ---- 1. inputs
     def _read(self, s: ControllerSample, cy: CycleRecord) -> float:
         """The sample's values as floats in ``cy`` (malformed ones NaN, flagged); returns the time."""
-        try:  # the well-formed sample in one go; any malformed field takes the field-by-field path
-            t, beta, roll, pitch, yaw = (
-                float(s.time),
-                float(s.beta),
-                float(s.roll),
-                float(s.pitch),
-                float(s.yaw),
-            )
-            self._beta_m = float(s.beta_dot)
-            rho, steer, current = (
-                list(map(float, s.rho)),
-                list(map(float, s.steer)),
-                list(map(float, s.current)),
-            )
-            omega, self._rho_m = list(map(float, s.omega)), list(map(float, s.rho_dot))
-            if (
-                len(rho) != 2
-                or len(self._rho_m) != 2
-                or len(steer) != 6
-                or len(current) != 6
-                or len(omega) != 3
-            ):
+        try:  # the well-formed sample in one pass; any malformed field takes the field-by-field path
+            rho, rho_m, omega, steer, current = s.rho, s.rho_dot, s.omega, s.steer, s.current
+            if len(rho) != 2 or len(rho_m) != 2 or len(omega) != 3 or len(steer) != 6 or len(current) != 6:
                 raise ValueError("shape")
+            v = list(map(float, (s.time, s.beta, s.roll, s.pitch, s.yaw, s.beta_dot, *rho, *rho_m, *omega,
+                                 *steer, *current)))  # fmt: skip
+            t, beta, roll, pitch, yaw, self._beta_m, r0, r1, m0, m1, w0, w1, w2 = v[:13]
+            rho, self._rho_m, omega, steer, current = [r0, r1], [m0, m1], [w0, w1, w2], v[13:19], v[19:25]
         except (TypeError, ValueError, OverflowError):
             t, beta, roll, pitch, yaw = _f(s.time), _f(s.beta), _f(s.roll), _f(s.pitch), _f(s.yaw)
             self._beta_m = _f(s.beta_dot)
@@ -628,11 +616,12 @@ class Controller:
             return self._step_reject
 
     # ---- 6. the core
-    def _solve(self, cy: CycleRecord, driving: bool) -> SampleResult:
+    def _solve(self, cy: CycleRecord, driving: bool) -> tuple[list[float], list[bool]]:
         """The core decides whether the sample is fit for TRCTL (finite, angles and rates within the
         geometry's limits, |psi| < 90 deg) and estimates the contact angles in the same call; with a
-        fresh measured velocity the angles (and rates) come from it instead of eq 10."""
-        res = self._solver.solve(
+        fresh measured velocity the angles (and rates) come from it instead of eq 10. The results
+        as ``SampleSolver.solve_lists`` lays them out."""
+        res = self._solver.solve_lists(
             self._cmd if driving else None,
             self._omega,
             cy.beta,
@@ -641,22 +630,22 @@ class Controller:
             (cy.rho_dot_l, cy.rho_dot_r),
             cy.steer,
             self._eta_good,
-            rates=not self._step_planar,
+            not self._step_planar,
         )
         cy.velocity_source = 0
         if self._vel is None or not driving or self._step_planar or self._cmd is None:
             return res
         v = self._vel.estimate(self._t_last)
-        if v is None or not all(res.inputs_valid.tolist()):
+        if v is None or not all(res[1][6:12]):
             return res
         cy.velocity_source = 1
         return self._solve_for_velocity(cy, res, v)
 
     def _solve_for_velocity(
-        self, cy: CycleRecord, res: SampleResult, v: tuple[float, float, float]
-    ) -> SampleResult:
+        self, cy: CycleRecord, res: tuple[list[float], list[bool]], v: tuple[float, float, float]
+    ) -> tuple[list[float], list[bool]]:
         """Contact angles for the measured body velocity ``v`` (``contact_angles_for_velocity``) and the
-        TRCTL rates on them (``wheel_rates``): the batch core on one sample."""
+        TRCTL rates on them (``wheel_rates``): the batch core on one sample, laid out as ``res``."""
         assert self._cmd is not None
         st = RoverState(
             omega=np.array(self._omega), beta=np.array([cy.beta]), beta_dot=np.array([cy.beta_dot]),
@@ -664,17 +653,19 @@ class Controller:
         )  # fmt: skip
         ca = contact_angles_for_velocity(self.geom, st, np.array(v), fallback=np.array(self._eta_good))
         w = wheel_rates(self.geom, st, ca.eta, self._cmd)
-        return SampleResult(
-            ca.eta[0], ca.failed[0], res.inputs_valid, w.theta_dot[0], float(w.xdot[0]), float(w.zdot[0]),
-            float(w.omega_z[0]), int(w.limiting_wheel[0]), w.failed[0], bool(w.fallback[0]),
-            bool(w.scaled[0]),
-        )  # fmt: skip
+        f = [*ca.eta[0].tolist(), *w.theta_dot[0].tolist(), float(w.xdot[0]), float(w.zdot[0]),
+             float(w.omega_z[0]), float(w.limiting_wheel[0])]  # fmt: skip
+        b = [*ca.failed[0].tolist(), *res[1][6:12], *w.failed[0].tolist(), bool(w.fallback[0]),
+             bool(w.scaled[0])]  # fmt: skip
+        return f, b
 
     # ---- 7. commands
-    def _command(self, cy: CycleRecord, res: SampleResult, state_ok: bool) -> Algorithm:
+    def _command(self, cy: CycleRecord, res: tuple[list[float], list[bool]], state_ok: bool) -> Algorithm:
         """The wheel rates of a driven cycle into ``cy``: TRCTL's (or the planar ones), the wheelie
-        correction on ADAPTIVE samples, the cap, the optional rate-of-change bound."""
-        eta, cfail = res.eta.tolist(), res.contact_failed.tolist()
+        correction on ADAPTIVE samples, the cap, the optional rate-of-change bound; ``res`` as
+        ``SampleSolver.solve_lists`` lays it out."""
+        rf, rb = res
+        eta, cfail = rf[0:6], rb[0:6]
         if True in cfail:  # a failed wheel holds its last good angle
             good = self._eta_good
             self._eta_good = [good[i] if cfail[i] else eta[i] for i in range(6)]
@@ -683,9 +674,9 @@ class Controller:
         td: Sequence[float]
         rfail: Sequence[bool]
         if not self._step_planar:
-            td, rfail = res.theta_dot.tolist(), res.rate_failed.tolist()
-            kx, kz, kw = res.xdot, res.zdot, res.omega_z
-            limiting, adaptive = res.limiting_wheel, not res.fallback
+            td, rfail = rf[6:12], rb[12:18]
+            kx, kz, kw = rf[12], rf[13], rf[14]
+            limiting, adaptive = int(rf[15]), not rb[18]
         else:  # planar step: the step's planar rates (start_step); nothing of the rate solve can fail
             td, rfail = self._ack, _FALSE6
             kx, kw, limiting = self._planar_motion

@@ -51,6 +51,8 @@ class SampleSolver:
         self.geom = geom
         self._L, self._lim = _kernel.link_table(geom)
         self._x = np.zeros(_kernel.SAMPLE_IN)
+        self._f = np.empty(_kernel.SAMPLE_F)
+        self._b = np.empty(_kernel.SAMPLE_B, dtype=bool)
         self._cmd: DriveCommand | None = None  # the command the per-command constants below are for
         self._par = np.zeros(_kernel.SAMPLE_PAR)
         self._sigma = self._planar = np.zeros(6)
@@ -76,21 +78,9 @@ class SampleSolver:
         ``inputs_valid``, the fallback angles and zero rates. Inputs are sequences in the user's
         frame (``RoverState``'s fields, one row): ``omega`` (3,), ``beta``, ``beta_dot``, ``rho`` and
         ``rho_dot`` (2,), ``psi`` (6,); ``rates`` asks for step (1)-(2) rates."""
-        if cmd is not self._cmd:
-            self._set_command(cmd)
-        x = self._x
-        x[0:3] = omega
-        x[3] = beta
-        x[4] = beta_dot
-        x[5:7] = rho
-        x[7:9] = rho_dot
-        x[9:15] = psi
-        x[15:21] = fallback
-        par = self._par
-        par[9] = 0.0 if cmd is None else (2.0 if rates and not self._turn else 1.0)
         f = np.empty(_kernel.SAMPLE_F)
         b = np.empty(_kernel.SAMPLE_B, dtype=bool)
-        _kernel.sample_kernel(x, par, self._L, self._lim, self._sigma, self._planar, f, b)
+        self._run(cmd, omega, beta, beta_dot, rho, rho_dot, psi, fallback, rates, f, b)
         return SampleResult(
             f[0:6],
             b[0:6],
@@ -104,6 +94,55 @@ class SampleSolver:
             bool(b[18]),
             bool(b[19]),
         )
+
+    def solve_lists(
+        self,
+        cmd: DriveCommand | None,
+        omega: Sequence[float] | np.ndarray,
+        beta: float,
+        beta_dot: float,
+        rho: Sequence[float] | np.ndarray,
+        rho_dot: Sequence[float] | np.ndarray,
+        psi: Sequence[float] | np.ndarray,
+        fallback: Sequence[float] | np.ndarray,
+        rates: bool = True,
+    ) -> tuple[list[float], list[bool]]:
+        """``solve`` (same parameters ``cmd``, ``omega``, ``beta``, ``beta_dot``, ``rho``, ``rho_dot``,
+        ``psi``, ``fallback``, ``rates``) with its results as two flat Python lists, for a caller
+        that goes on in Python (the controller): floats ``eta`` (6), ``theta_dot`` (6), ``xdot``,
+        ``zdot``, ``omega_z``, ``limiting_wheel``; flags ``contact_failed`` (6), ``inputs_valid``
+        (6), ``rate_failed`` (6), ``fallback``, ``scaled``. The same bits as ``solve``."""
+        f, b = self._f, self._b  # reused: the lists below are copies
+        self._run(cmd, omega, beta, beta_dot, rho, rho_dot, psi, fallback, rates, f, b)
+        return f.tolist(), b.tolist()
+
+    def _run(
+        self,
+        cmd: DriveCommand | None,
+        omega: Sequence[float] | np.ndarray,
+        beta: float,
+        beta_dot: float,
+        rho: Sequence[float] | np.ndarray,
+        rho_dot: Sequence[float] | np.ndarray,
+        psi: Sequence[float] | np.ndarray,
+        fallback: Sequence[float] | np.ndarray,
+        rates: bool,
+        f: np.ndarray,
+        b: np.ndarray,
+    ) -> None:
+        if cmd is not self._cmd:
+            self._set_command(cmd)
+        x = self._x
+        x[0:3] = omega
+        x[3] = beta
+        x[4] = beta_dot
+        x[5:7] = rho
+        x[7:9] = rho_dot
+        x[9:15] = psi
+        x[15:21] = fallback
+        par = self._par
+        par[9] = 0.0 if cmd is None else (2.0 if rates and not self._turn else 1.0)
+        _kernel.sample_kernel(x, par, self._L, self._lim, self._sigma, self._planar, f, b)
 
     def _set_command(self, cmd: DriveCommand | None) -> None:
         """Per-command constants (internal command, planar rates, rolling sense, cap), kept while the
