@@ -607,6 +607,23 @@ def test_telemetry_writer_streams_records_and_blocks_to_every_format(tmp_path):
         assert _same(cols, t.columns) and t.metadata == {"rover": "osr"} and t.topic == "tlm", ext
 
 
+def test_telemetry_writer_of_controller_records_beyond_one_block_keeps_every_row_in_order(tmp_path):
+    from trctl import RoverGeometry
+    from trctl.control.controller import Controller, ControllerSample, DriveStep
+
+    c = Controller(RoverGeometry.preset("curiosity"))
+    step = DriveStep.arc(5.0, 0.0, step_id=1)
+    recs = [c.step(ControllerSample(time=k * 0.125, step=step)).telemetry for k in range(700)]
+    want = tl.records_to_columns(recs)
+    for ext in (".parquet", ".mcap"):
+        p = tmp_path / f"c{ext}"
+        with logs.TelemetryWriter(p) as w:
+            for r in recs[:600]:  # two blocks of records and a remainder ...
+                w.write(r)
+            w.write(tl.records_to_columns(recs[600:]))  # ... then a block of columns
+        assert w.rows == 700 and _same(want, logs.read_table(p).columns), ext
+
+
 def test_telemetry_writer_keeps_a_readable_journal_on_error_and_refuses_to_overwrite_it(tmp_path):
     p = tmp_path / "run.parquet"
     with pytest.raises(RuntimeError), logs.TelemetryWriter(p) as w:

@@ -50,6 +50,17 @@ def test_replay_equals_a_direct_controller_loop(log):
     assert res.internal_errors == 0 and res.columns["f_trctl_algorithm"].min() == 0
 
 
+def test_replay_streams_blocks_and_records_that_add_up_to_its_columns():
+    log = synthetic_sensor_log(CUR, n=700, seed=5)  # more rows than one block
+    blocks, recs = [], []
+    res = replay(log, CUR, sink=recs.append, block_sink=blocks.append)
+    assert len(blocks) >= 3 and all(0 < len(b["time"]) <= 256 for b in blocks)
+    assert sum(len(b["time"]) for b in blocks) == len(recs) == 700
+    for k, col in res.columns.items():
+        np.testing.assert_array_equal(np.concatenate([b[k] for b in blocks]), col, err_msg=k)
+        np.testing.assert_array_equal(np.array([r[k] for r in recs]), col, err_msg=k)
+
+
 @pytest.mark.parametrize("ext_in", FORMATS)
 @pytest.mark.parametrize("ext_out", [".parquet", ".mcap"])
 def test_cli_round_trip_through_every_format(tmp_path: Path, log, ext_in, ext_out):

@@ -98,14 +98,16 @@ def replay(
     geom: RoverGeometry,
     params: ControllerParams | None = None,
     sink: Callable[[Mapping[str, Any]], None] | None = None,
+    block_sink: Callable[[Mapping[str, np.ndarray]], None] | None = None,
 ) -> ReplayResult:
     """Run a fresh controller over every row of a sensor log (module docstring for the columns).
 
     ``columns`` is the sensor log, ``geom`` the rover, ``params`` the controller's parameters (defaults
-    if None); ``sink``, if given, receives each telemetry record as it is made (e.g.
-    ``trctl.io.logs.TelemetryWriter.write``, which streams it to disk). Raises ``ValueError`` naming the
-    first missing or non-numeric column, or for an empty table; the per-sample controller itself never
-    raises."""
+    if None); ``sink``, if given, receives each telemetry record as it is made; ``block_sink``, if
+    given, receives the telemetry as it is made in blocks of columns of a few hundred rows (in order,
+    each row once: ``trctl.io.logs.TelemetryWriter.write`` takes either and streams them to disk; blocks
+    cost it less). Raises ``ValueError`` naming the first missing or non-numeric column, or for an
+    empty table; the per-sample controller itself never raises."""
     from ..io.telemetry import RecordColumns
 
     missing = [c for c in SENSOR_COLUMNS if c not in columns]
@@ -126,7 +128,7 @@ def replay(
 
     ctl = Controller(geom, params)
     steps: dict[tuple[float, float, float], DriveStep | _RejectedStep | None] = {}
-    records = RecordColumns()
+    records = RecordColumns(on_block=block_sink)
     t0 = time.perf_counter()
     for i in range(n):
         key = (L["step_id"][i], L["step_length"][i], L["step_delta_heading"][i])

@@ -121,7 +121,7 @@ def replay(input_path: str, out_path: str, preset: str, geometry_file: str | Non
     meta = {"source": str(input_path), "rover": g.name, "params": dumps(params.to_dict())}
     try:  # the telemetry streams to a journal beside out_path: a kill loses at most the last second
         with TelemetryWriter(out_path, metadata=meta, topic="telemetry") as w:
-            res = run_replay(columns, g, params, sink=w.write)
+            res = run_replay(columns, g, params, block_sink=w.write)
         if ros_out:
             add_joint_commands(out_path, res.columns, ros_map)
     except (LogError, OutputError) as e:

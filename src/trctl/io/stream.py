@@ -23,6 +23,7 @@ from .table import DTYPES, check_columns, check_metadata, format_of
 from .telemetry import TelemetryRecord, records_to_columns
 
 _SCALARS = (bool, int, float, np.generic)
+_BLOCK = 256  # controller records held as objects before they become one block of columns
 
 
 class TelemetryWriter:
@@ -132,6 +133,8 @@ class TelemetryWriter:
                 raise KeyError
             if self._fast and type(data) is TelemetryRecord:
                 self._records.append(data)
+                if len(self._records) >= _BLOCK:  # few live records: a block of columns instead
+                    self._flush_records()
             elif not layout.names or isinstance(data[layout.names[0]], _SCALARS):
                 if self._fast:  # the block so far holds records: keep the order of the rows
                     self._flush_records()

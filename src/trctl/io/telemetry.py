@@ -15,7 +15,7 @@ Units are SI except the two cm/s fields of Table 1 (conventions §1): ``f_wheel_
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -374,14 +374,19 @@ class RecordColumns:
     strict) and are let go, so a long log costs column memory (about 0.8 kB a record) rather than
     thousands of small Python objects per second of driving, which the garbage collector would scan
     again and again. ``columns()`` gives the table of everything appended (``empty_columns(0)`` for
-    none); the records must all carry the schema's fields only."""
+    none); the records must all carry the schema's fields only. ``on_block``, if given, receives each
+    block of columns as it is made (at most ``chunk`` rows; e.g. ``trctl.io.stream.TelemetryWriter.write``,
+    which takes blocks): the rows reach it in order, each once, the last block at ``columns()``."""
 
-    __slots__ = ("_chunk", "_records", "_parts", "_n")
+    __slots__ = ("_chunk", "_records", "_parts", "_n", "_on_block")
 
-    def __init__(self, chunk: int = 256) -> None:
+    def __init__(
+        self, chunk: int = 256, on_block: Callable[[dict[str, np.ndarray]], None] | None = None
+    ) -> None:
         if not chunk >= 1:
             raise ValueError(f"chunk: must be >= 1, got {chunk!r}")
         self._chunk = int(chunk)
+        self._on_block = on_block
         self._records: list[Mapping[str, Any]] = []
         self._parts: list[dict[str, np.ndarray]] = []
         self._n = 0
@@ -399,8 +404,11 @@ class RecordColumns:
 
     def _flush(self) -> None:
         if self._records:
-            self._parts.append(records_to_columns(self._records))
+            block = records_to_columns(self._records)
             self._records = []
+            self._parts.append(block)
+            if self._on_block is not None:
+                self._on_block(block)
 
     def columns(self) -> dict[str, np.ndarray]:
         """The column table of every record appended so far, in ``FIELDS`` order, declared dtypes."""
