@@ -41,9 +41,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from click.testing import CliRunner  # noqa: E402
 
 from trctl import RoverGeometry, RoverState, contact_angles, planar_rates, wheel_rates  # noqa: E402
 from trctl.analysis.replay import replay, synthetic_sensor_log  # noqa: E402
+from trctl.cli import main as cli_main  # noqa: E402
 from trctl.control.controller import Controller, ControllerSample, DriveStep, scalar_speed_ratio  # noqa: E402
 from trctl.control.params import ControllerParams  # noqa: E402
 from trctl.core.sample import SampleSolver  # noqa: E402
@@ -75,19 +77,37 @@ def samples(g: RoverGeometry, scenario: str, n: int) -> tuple[DriveStep, list[Co
     return step, out
 
 
+def reference_work(us: float) -> range:
+    """A fixed pure-Python workload (``sum`` over the returned range) taking about ``us`` microseconds
+    here and now: timed beside the step, its tail is the machine's own jitter (a workload that never
+    changes can only be slowed by the machine: other processes, interrupts, the hypervisor)."""
+    k = 1000
+    t0 = time.perf_counter()
+    for _ in range(200):
+        sum(range(k))
+    per = (time.perf_counter() - t0) / 200 * 1e6
+    return range(max(10, int(k * us / per)))
+
+
 def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> tuple[np.ndarray, ...]:
-    """Per sample: ``Controller.step``, its core call and the batch API on the same state, alternated, us."""
+    """Per sample, us: ``Controller.step``, its core call and the batch API on the same state, and
+    the fixed reference workload, alternated; then ``step`` alone back to back (the hot loop) with the
+    reference workload between."""
     c = Controller(g)
     solver = SampleSolver(g)
     states = core_states(g, ss)
     cmd = step.command()
     fb = np.zeros(6)
+    warm = []
     for s, st in zip(ss[:50], states[:50], strict=False):  # warm-up (numba dispatch, caches)
+        t0 = time.perf_counter()
         c.step(s)
+        warm.append(time.perf_counter() - t0)
         wheel_rates(g, st, contact_angles(g, st, cmd, fallback=fb).eta, cmd)
+    ref = reference_work(float(np.median(warm)) * 1e6)
     c.reset()
     n = len(ss)
-    lat = np.empty((3, n))
+    lat = np.empty((6, n))
     fb6 = [0.0] * 6
     fields = [(st.omega[0].tolist(), float(st.beta[0]), float(st.beta_dot[0]), st.rho[0].tolist(),
                st.rho_dot[0].tolist(), st.psi[0].tolist()) for st in states]  # fmt: skip
@@ -102,7 +122,17 @@ def latencies(g: RoverGeometry, step: DriveStep, ss: list[ControllerSample]) -> 
         t2 = clock()
         st1 = RoverState(omega=om, beta=b, beta_dot=bd, rho=rho, rho_dot=rd, psi=psi)
         wheel_rates(g, st1, contact_angles(g, st1, cmd, fallback=fb).eta, cmd)
-        lat[:, i] = t1 - t0, t2 - t1, clock() - t2
+        t3 = clock()
+        sum(ref)
+        lat[:4, i] = t1 - t0, t2 - t1, t3 - t2, clock() - t3
+    assert c.internal_errors == 0
+    c.reset()
+    for i in range(n):
+        t0 = clock()
+        c.step(ss[i])
+        t1 = clock()
+        sum(ref)
+        lat[4:, i] = t1 - t0, clock() - t1
     assert c.internal_errors == 0
     return tuple(lat * 1e6)
 
@@ -288,17 +318,25 @@ def main() -> None:
     print(f"rover {g.name}; {args.n} cycles per scenario; {os.cpu_count()} CPUs, load average {la}")
     print("latency in us, median / p99: Controller.step | its core call (SampleSolver.solve) | the batch")
     print("API at N = 1 (RoverState + contact_angles + wheel_rates)")
+    hot = []
     for scen in ("flat straight", "arc, suspension moving", "inconsistent state (worst case)"):
         step, ss = samples(g, scen, args.n)
-        lc, lk, ls = latencies(g, step, ss)
-        (mc, pc), (mk, pk), (ms, ps) = (
-            (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls)
+        lc, lk, ls, lr, lh, lhr = latencies(g, step, ss)
+        (mc, pc), (mk, pk), (ms, ps), (mr, pr), (mh, ph), (mhr, phr) = (
+            (float(np.median(a)), float(np.percentile(a, 99))) for a in (lc, lk, ls, lr, lh, lhr)
         )
         floor = "ok" if mc <= FLOOR_US else "MISSED"
         target = "ok" if (mc <= TARGET_US and pc <= 2 * mc) else "MISSED"
         print(f"[{scen}] step {mc:6.1f} / {pc:6.1f} | solve {mk:5.1f} / {pk:6.1f} | batch {ms:5.1f} / "
               f"{ps:6.1f}  step - solve {mc - mk:5.1f} us  (floor {FLOOR_US:.0f} us: {floor}; target "
-              f"{TARGET_US:.0f} us, p99 <= 2x: {target})")  # fmt: skip
+              f"{TARGET_US:.0f} us, p99 <= 2x: {target}); reference work {mr:5.1f} / {pr:6.1f} "
+              f"(p99 {pr / mr:.2f}x)")  # fmt: skip
+        hot.append((scen, mh, ph, mhr, phr))
+    print("the hot loop: Controller.step back to back (the reference work between); median / p99, us")
+    for scen, mh, ph, mhr, phr in hot:
+        target = "ok" if (mh <= TARGET_US and ph <= 2 * mh) else "MISSED"
+        print(f"[{scen}] step {mh:6.1f} / {ph:6.1f} (p99 {ph / mh:.2f}x; target: {target}) | reference "
+              f"work {mhr:5.1f} / {phr:6.1f} (p99 {phr / mhr:.2f}x: the machine's own jitter)")  # fmt: skip
     base = baseline_module(args.baseline) if args.baseline else None
     print("the shell alone: Controller.step with its core call replayed (results of a first pass); "
           "median / p99, us")  # fmt: skip
@@ -332,10 +370,20 @@ def main() -> None:
         rr = replay(read_table(src).columns, g)
         write_table(out, rr.columns)
         t_file = time.perf_counter() - t0
+        t_cli = {}
+        for ext in (".parquet", ".mcap"):  # the verb: crash journal, metadata, summary included
+            t0 = time.perf_counter()
+            res = CliRunner().invoke(cli_main, ["replay", src, "--out", os.path.join(d, f"c{ext}")])
+            t_cli[ext] = time.perf_counter() - t0
+            assert res.exit_code == 0, res.output
     n = r.n_samples
     print(f"[replay] {n} samples: in memory {n / t_mem:,.0f} samples/s (controller loop alone "
-          f"{n / r.seconds:,.0f}/s); Parquet in -> Parquet out {n / t_file:,.0f} samples/s; "
-          f"{n / t_mem / 8:,.0f}x real time at 8 Hz")  # fmt: skip
+          f"{n / r.seconds:,.0f}/s); Parquet in -> Parquet out {n / t_file:,.0f} samples/s "
+          f"(target 30,000: {'ok' if n / t_file >= 30000 else 'MISSED'}); {n / t_mem / 8:,.0f}x real "
+          f"time at 8 Hz")  # fmt: skip
+    print(f"[trctl replay] the command in-process, Parquet in -> Parquet out {n / t_cli['.parquet']:,.0f} "
+          f"samples/s, -> MCAP out {n / t_cli['.mcap']:,.0f} samples/s (the crash journal, an MCAP "
+          f"message per row, included)")  # fmt: skip
     la = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"load average at the end {la}")
 

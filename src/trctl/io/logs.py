@@ -115,7 +115,9 @@ def _encode_arrow(name: str, a: np.ndarray) -> np.ndarray:
 def _parquet_bytes(cols: dict[str, np.ndarray], metadata: dict[str, str], topic: str, out: Any) -> None:
     import pyarrow.parquet as pq
 
-    pq.write_table(_arrow_table(cols, metadata, topic), out, compression="zstd")
+    # Plain-encoded columns under zstd: telemetry's floats rarely repeat, so dictionary pages cost
+    # time to build and come out larger (about 20 % on a controller log)
+    pq.write_table(_arrow_table(cols, metadata, topic), out, compression="zstd", use_dictionary=False)
 
 
 def _write_parquet(f: IO[bytes], cols: dict[str, np.ndarray], metadata: dict[str, str], topic: str) -> None:
