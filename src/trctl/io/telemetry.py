@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -422,16 +423,23 @@ class RecordColumns:
 
 
 def _group_columns(seqs: Sequence[Sequence[Any]], k: int) -> list[Any]:
-    """The ``k`` columns of a group slot's per-record sequences ``seqs``: one (N, k) numeric array
-    made in a single pass and cut into columns; anything else (ragged, non-numeric, out of int64)
-    transposed item by item, so that ``_column`` names the field at fault."""
+    """The ``k`` columns of a group slot's per-record sequences ``seqs``: all of length ``k`` and
+    numeric, one flat array made in a single pass (numpy walks a flat list of numbers far faster than
+    nested ones) and cut into columns; anything else (ragged, non-numeric, beyond int64) transposed
+    item by item, so that ``_column`` names the field at fault."""
     try:
-        a = np.array(seqs)
-    except (ValueError, TypeError, OverflowError):
-        a = None
-    if a is None or a.shape != (len(seqs), k) or a.dtype.kind not in "biuf":
-        return list(zip(*seqs, strict=True))
-    return [a[:, i] for i in range(k)]
+        same = set(map(len, seqs)) <= {k}
+    except TypeError:
+        same = False
+    if same:
+        try:
+            a = np.array(list(chain.from_iterable(seqs)))
+        except (ValueError, TypeError, OverflowError):
+            a = None
+        if a is not None and a.shape == (len(seqs) * k,) and a.dtype.kind in "biuf":
+            a = a.reshape(len(seqs), k)
+            return [a[:, i] for i in range(k)]
+    return list(zip(*seqs, strict=True))
 
 
 def stack_wheels(columns: Mapping[str, np.ndarray], prefix: str) -> np.ndarray:
