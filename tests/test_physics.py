@@ -12,7 +12,15 @@ pytest.importorskip("mujoco")
 
 from trctl import RoverGeometry  # noqa: E402
 from trctl.sim.drive import Arc, DriveOptions, run_drive  # noqa: E402
-from trctl.sim.mujoco import Plant, PlantConfig, SurfacePatch, from_mujoco, rotation_from_mujoco  # noqa: E402
+from trctl.sim.mujoco import (  # noqa: E402
+    RAW,
+    Plant,
+    PlantConfig,
+    SurfacePatch,
+    from_mujoco,
+    patches_from_terrain,
+    rotation_from_mujoco,
+)
 
 G = RoverGeometry.preset("curiosity")
 
@@ -664,3 +672,63 @@ def test_height_field_ground_compiles_and_carries_the_rover_at_the_terrain_heigh
     ray = np.array([p.ground_height(a, 0.3) for a in xs])
     true = terr.height(xs, np.full_like(xs, 0.3))
     assert np.ptp(true) > 0.1 and np.abs(ray - true).max() < 0.01
+
+
+def _bits(a) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(a, dtype=float)).view(np.uint64)
+
+
+@pytest.mark.parametrize("scenario", ["complex-terrain", "sand-dune-left", "flat-straight"])
+def test_plant_kernels_give_the_numpy_references_bits_on_drive_states(scenario):
+    # the compiled raw row and rolling-resistance moments are the numpy code's, bit for bit: mixed
+    # surfaces (c_rr weighted by contact), a height field under one track, a plane
+    from trctl.sim.scenarios import get
+
+    terr = get(scenario).make_terrain(G)
+    p = Plant(G, PlantConfig.for_geometry(G, "scarecrow"), patches_from_terrain(terr, soft_below=0.7),
+              terrain=terr)  # fmt: skip
+    p.place()
+    p.settle(0.5)
+    p.command(np.full(6, G.theta_dot_max), np.array([0.3, 0.3, 0.0, 0.0, -0.3, -0.3]))
+    multi = 0
+    for _ in range(120):
+        p.step(13)
+        a, b = p.read(np.empty(RAW.width)), p.read_reference(np.empty(RAW.width))
+        assert np.array_equal(_bits(a), _bits(b))
+        p._update_resistance()
+        x = p.data.xfrc_applied.copy()
+        p._update_resistance_reference()
+        assert np.array_equal(_bits(x), _bits(p.data.xfrc_applied))
+        multi += int(p.data.ncon > 12)
+    assert np.any(p.data.xfrc_applied[p._wheel_body, 3:6] != 0.0)  # the moments were applied
+    if scenario == "sand-dune-left":
+        assert multi > 0  # height-field contacts: many per wheel
+
+
+def test_fast_pose_and_sensors_equal_the_decoded_ones_bit_for_bit():
+    from trctl.sim.mujoco.frames import pose_from_qroot, pose_one
+
+    rng = np.random.default_rng(1)
+    for i in range(2000):
+        q = rng.normal(size=7)
+        q[3:7] /= np.linalg.norm(q[3:7])
+        if i % 5 == 0:  # yaw only, and the identity: exact zeros in the rotation
+            q[3:7] = [math.cos(q[0]), 0.0, 0.0, math.sin(q[0])] if i % 2 else [1.0, -0.0, 0.0, -0.0]
+        (pa, Ra), (pb, Rb) = pose_one(q), pose_from_qroot(q)
+        assert np.array_equal(_bits(pa), _bits(pb[0])) and np.array_equal(_bits(Ra), _bits(Rb))
+    cfg = PlantConfig(angle_noise=0.002, gyro_noise=0.001)
+    p = Plant(G, cfg, seed=4)
+    p.place()
+    p.settle(0.5)
+    p.command(np.full(6, G.theta_dot_max), np.array([0.2, 0.2, 0.0, 0.0, -0.2, -0.2]))
+    for _ in range(40):
+        p.step(16)
+        r = p.read()
+        state = p.rng.bit_generator.state
+        a = p.sensors(r)
+        p.rng.bit_generator.state = state
+        b = p.sensors_reference(r)
+        for f in a.__dataclass_fields__:
+            if f != "extra":
+                x, y = getattr(a, f), getattr(b, f)
+                assert type(x) is type(y) and np.array_equal(_bits(x), _bits(y)), f

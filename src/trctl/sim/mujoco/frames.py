@@ -23,6 +23,7 @@ __all__ = [
     "yaw_to_mujoco",
     "quat_of_yaw",
     "pose_from_qroot",
+    "pose_one",
     "heading_from_qroot",
 ]
 
@@ -79,10 +80,28 @@ def pose_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return from_mujoco(q[:, 0:3]), rotation_from_mujoco(quat_to_matrix(q[:, 3:7]))
 
 
+def pose_one(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``pose_from_qroot`` of one row, bit for bit: (position (3,), ``wd R_bd`` (1, 3, 3)), without
+    numpy's per-call cost on a one-row stack (the 8 Hz loop's pose and sensors).
+
+    Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion. ``quat_to_matrix``'s
+    arithmetic on floats; ``C R C`` as the signs of ``C_MJ``, a zero made +0 as the matrix products
+    make it (``tests/test_physics.py`` checks both against ``pose_from_qroot``).
+    """
+    q = np.asarray(qroot, dtype=float).reshape(7)
+    w, x, y, z = q[3:7].tolist()
+    R = np.array([
+        1 - 2 * (y * y + z * z), -(2 * (x * y - w * z)) + 0.0, -(2 * (x * z + w * y)) + 0.0,
+        -(2 * (x * y + w * z)) + 0.0, 1 - 2 * (x * x + z * z), 2 * (y * z - w * x) + 0.0,
+        -(2 * (x * z - w * y)) + 0.0, 2 * (y * z + w * x) + 0.0, 1 - 2 * (x * x + y * y),
+    ]).reshape(1, 3, 3)  # fmt: skip
+    return q[0:3] * _FLIP, R
+
+
 def heading_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, float]:
     """(position (3,) of O in trctl world axes, trctl yaw (rad)) of one free-joint coordinate row.
 
     Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion.
     """
-    pos, R = pose_from_qroot(qroot)
-    return pos[0], float(euler_zyx(R)[2][0])
+    pos, R = pose_one(qroot)
+    return pos, float(euler_zyx(R)[2][0])

@@ -25,9 +25,10 @@ import numpy as np
 
 from ...core import frames
 from ...core.geometry import RoverGeometry
-from ...core.rotations import rotation_zyx
+from ...core.rotations import euler_zyx, rotation_zyx
+from . import _kernels as K
 from .config import PlantConfig
-from .frames import from_mujoco, quat_of_yaw, to_mujoco
+from .frames import _FLIP, from_mujoco, pose_one, quat_of_yaw, to_mujoco
 from .ground import SurfacePatch, TerrainLike, ground_geom_names
 from .model import STEERED, WHEEL_KEYS, build_spec, compile_model
 from .raw import RAW, Sensors, decode_raw
@@ -129,6 +130,19 @@ class Plant:
         self._ang_wheels = np.array(self._steer_wheels, dtype=int)
         self._raw = np.zeros(RAW.width)
         self._ar3 = np.arange(3)
+        # the kernels' view of the above (``_kernels.read_row``): joint addresses, row layout, c_rr
+        self._idx = np.array(
+            [*self._q_rk, self._v_rk[0], *self._q_bg, *self._v_bg, len(self._steer_wheels),
+             *self._steer_wheels, *self._q_steer, *self._q_drive, *self._v_drive], dtype=np.int64,
+        )  # fmt: skip
+        self._lay = np.array(
+            [f.start if isinstance(f, slice) else f for f in (getattr(RAW, n) for n in RAW._fields[:-1])],
+            dtype=np.int64,
+        )
+        self._geom_wheel = self.geom_wheel.astype(np.int64)
+        self._crr = np.full(6, self._crr_uniform if self._crr_uniform is not None else 0.0)
+        self._w = np.zeros(6)
+        self._num = np.zeros(6)
 
     # ------------------------------------------------------------------ placement
     def ground_height(self, x: float, y: float) -> float:
@@ -259,10 +273,24 @@ class Plant:
     def _update_resistance(self) -> None:
         """Rolling resistance moments ``-c_rr R_w N_i`` about each wheel's axle, opposing its spin; ``N_i``
         from the wheel's touch sensor (summed contact normal force, computed by MuJoCo in the step)
-        and ``c_rr`` of the surface under it."""
+        and ``c_rr`` of the surface under it (``_update_resistance_reference``, in numba)."""
+        d = self.data
+        if self._crr_uniform is None:  # mixed surfaces: the c_rr of the geom each wheel touches
+            con = d.contact
+            onehot, fn, fc = K.resistance_contacts(
+                d.ncon, con.geom, con.efc_address, d.efc_force, self._geom_wheel, self._geom_crr
+            )
+            K.crr_weighted(onehot @ fn, onehot @ fc, self._crr)  # numpy's products: BLAS's summing order
+        K.resistance_moments(
+            self._crr, d.sensordata, self._touch, d.qvel, self._v_drive, self._rr_w0, d.xmat,
+            self._wheel_body, self.geom.R_w, d.xfrc_applied,
+        )  # fmt: skip
+
+    def _update_resistance_reference(self) -> None:
+        """``_update_resistance`` in numpy (the readable reference of the kernels)."""
         d = self.data
         N = d.sensordata[self._touch]
-        if self._crr_uniform is None:  # mixed surfaces: the c_rr of the geom each wheel touches
+        if self._crr_uniform is None:
             c, _ = self._wheel_contacts()
             crr: np.ndarray | float = self._crr_of_wheels(c)
         else:
@@ -282,8 +310,7 @@ class Plant:
     def wheel_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(normal, tangential, resultant) ground force on each wheel, N (see ``Sensors``); the hub
         loads follow in ``read``'s row (``RAW.hub``)."""
-        r = self._raw
-        self._read_forces(r)
+        r = self.read(self._raw)
         return r[RAW.normal].copy(), r[RAW.tangential].copy(), r[RAW.resultant].copy()
 
     def _read_forces(self, row: np.ndarray) -> None:
@@ -297,9 +324,7 @@ class Plant:
         v_c = cv[:, 3:6] + _cross(w_abs, d.xpos[b] - d.subtree_com[self._chassis])
         axle = d.xmat[b][:, 1::3]  # column y of each wheel's rotation: its hinge axis
         row[RAW.rim_speed] = (w_abs * axle).sum(axis=1) * self.geom.R_w
-        # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
-        # includes the wheel's weight and inertia, unlike the contact resultant)
-        self._mj.mj_rnePostConstraint(self.model, d)
+        self._mj.mj_rnePostConstraint(self.model, d)  # the hub load cells (``read``)
         hub = d.cfrc_int[b, 3:6]
         row[RAW.hub] = np.sqrt((hub * hub).sum(axis=1))
         if c is None:
@@ -343,7 +368,22 @@ class Plant:
     def read(self, row: np.ndarray | None = None) -> np.ndarray:
         """The raw sample (``RAW.width``,): MuJoCo-axis quantities copied straight from ``mjData`` and
         the per-wheel contact forces, written into ``row`` (a preallocated buffer row) or a new array.
-        ``decode`` turns stacked rows into trctl frames in one vectorised pass. Ground truth: no noise."""
+        ``decode`` turns stacked rows into trctl frames in one vectorised pass. Ground truth: no noise.
+        (``read_reference`` in numba.)"""
+        r = np.empty(RAW.width) if row is None else row
+        m, d = self.model, self.data
+        # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
+        # includes the wheel's weight and inertia, unlike the contact resultant)
+        self._mj.mj_rnePostConstraint(m, d)
+        con = d.contact
+        return K.read_row(
+            r, self._lay, d.time, d.qpos, d.qvel, d.qfrc_actuator, self._idx, self._free, d.cvel, d.xpos,
+            d.subtree_com, d.xmat, d.cfrc_int, d.ncon, con.geom, con.efc_address, con.frame, d.efc_force,
+            self._geom_wheel, self._chassis_geom, self._wheel_body, self._chassis, self.geom.R_w,
+        )  # fmt: skip
+
+    def read_reference(self, row: np.ndarray | None = None) -> np.ndarray:
+        """``read`` in numpy: the readable reference of ``_kernels.read_row``."""
         r = np.empty(RAW.width) if row is None else row
         d = self.data
         q, v = d.qpos, d.qvel
@@ -372,14 +412,43 @@ class Plant:
 
     def sensors(self, raw: np.ndarray | None = None) -> Sensors:
         """Read one sample (noise from the plant's seeded generator); ``raw``: a row ``read`` has just
-        taken of the current state, to skip reading it again."""
-        cfg = self.cfg
+        taken of the current state, to skip reading it again. The values of ``decode`` on the one row
+        (``sensors_reference``), computed without its per-call cost on a one-row stack."""
         raw = self.read(self._raw) if raw is None else raw
-        d = decode_raw(raw[None, :], cfg, self.geom)
-        omega = d["omega"][0] + self._bias
-        beta = float(d["beta"][0])
-        rho = d["rho"][0]
-        psi = d["psi"][0]
+        if self.geom.reversed:  # the user's frame (``raw.to_user_frame``) on decode's path
+            return self.sensors_reference(raw)
+        cfg, L = self.cfg, RAW
+        pos, R = pose_one(raw[L.qroot])
+        roll, pitch, yaw = euler_zyx(R)
+        vr = raw[L.vroot]
+        omega = vr[3:6] * _FLIP + self._bias
+        beta = float(raw[L.beta])
+        rho = raw[L.rho].copy()
+        psi = raw[L.psi].copy()
+        return self._sensors(
+            raw, omega, float(roll[0]), float(pitch[0]), float(yaw[0]), beta, rho, psi, pos,
+            np.einsum("nji,nj->ni", R, (vr[0:3] * _FLIP)[None, :])[0], cfg.current(raw[L.torque]),
+        )  # fmt: skip
+
+    def sensors_reference(self, raw: np.ndarray) -> Sensors:
+        """``sensors`` through ``decode`` (any rover, a reversed one in its user frame)."""
+        d = decode_raw(raw[None, :], self.cfg, self.geom)
+        return self._sensors(
+            raw, d["omega"][0] + self._bias, float(d["roll"][0]), float(d["pitch"][0]),
+            float(d["yaw"][0]), float(d["beta"][0]), d["rho"][0], d["psi"][0], d["position"][0],
+            d["velocity"][0], d["current"][0], d,
+        )  # fmt: skip
+
+    def _sensors(
+        self, raw, omega, roll, pitch, yaw, beta, rho, psi, position, velocity, current, d=None
+    ) -> Sensors:
+        """The ``Sensors`` of one raw row (``d``: its decoded values, else the row's own columns),
+        the noise drawn in a fixed order."""
+        cfg, L = self.cfg, RAW
+
+        def col(key: str, sl: slice) -> np.ndarray:
+            return raw[sl].copy() if d is None else d[key][0]
+
         if cfg.angle_noise > 0:
             beta += float(self.rng.normal(0.0, cfg.angle_noise))
             rho = rho + self.rng.normal(0.0, cfg.angle_noise, 2)
@@ -387,13 +456,14 @@ class Plant:
         if cfg.gyro_noise > 0:
             omega = omega + self.rng.normal(0.0, cfg.gyro_noise, 3)
         return Sensors(
-            t=float(raw[RAW.t]), omega=omega, roll=float(d["roll"][0]), pitch=float(d["pitch"][0]),
-            yaw=float(d["yaw"][0]), beta=beta, beta_dot=float(d["beta_dot"][0]), rho=rho,
-            rho_dot=d["rho_dot"][0], rocker_right=float(raw[RAW.rocker_right]), psi=psi,
-            wheel_angle=d["wheel_angle"][0], wheel_rate=d["wheel_rate"][0], drive_torque=d["torque"][0],
-            drive_current=d["current"][0], normal_force=d["normal"][0], tangential_force=d["tangential"][0],
-            resultant_force=d["resultant"][0], position=d["position"][0], velocity=d["velocity"][0],
-            chassis_contact=bool(raw[RAW.chassis]), hub_force=d["hub"][0],
+            t=float(raw[L.t]), omega=omega, roll=roll, pitch=pitch, yaw=yaw, beta=beta,
+            beta_dot=float(raw[L.beta_dot]) if d is None else float(d["beta_dot"][0]), rho=rho,
+            rho_dot=col("rho_dot", L.rho_dot), rocker_right=float(raw[L.rocker_right]), psi=psi,
+            wheel_angle=col("wheel_angle", L.wheel_angle), wheel_rate=col("wheel_rate", L.wheel_rate),
+            drive_torque=col("torque", L.torque), drive_current=current,
+            normal_force=col("normal", L.normal), tangential_force=col("tangential", L.tangential),
+            resultant_force=col("resultant", L.resultant), position=position, velocity=velocity,
+            chassis_contact=bool(raw[L.chassis]), hub_force=col("hub", L.hub),
         )  # fmt: skip
 
     def wheel_centres(self) -> np.ndarray:

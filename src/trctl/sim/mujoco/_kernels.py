@@ -1,0 +1,169 @@
+"""Compiled per-sample work of the physics plant: the raw row (``Plant.read``) and the rolling-resistance
+moments (``Plant._update_resistance``) in numba, straight from MuJoCo's arrays.
+
+numpy's per-call cost on six wheels and a dozen contacts is several times the arithmetic, and the loop
+does this work 64 times per simulated second. The numpy functions of ``plant`` (``read_row_numpy``,
+``resistance_numpy``) are the readable reference; ``tests/test_physics.py`` proves the kernels give the
+same bits on drive states, so the trajectory does not change. Each operation is the reference's, in its
+order (no fused multiply-add: numba only contracts under ``fastmath``): the cross products, the
+contact-frame products summed from zero like ``einsum``, the per-wheel sums in contact order like
+the reference's one-hot matrix product. The rolling-resistance weights (``c_rr`` of the surfaces a
+wheel touches, weighted by its contact normal forces) stay a numpy matrix-vector product: BLAS sums
+those in its own lane order, and the moments feed the physics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+def _jit(f):
+    return njit(cache=True, nogil=True, error_model="numpy")(f)
+
+
+@_jit
+def wheel_of_contact(geom_wheel, g0, g1):
+    """(wheel index or -1, wheel is geom1) of one contact from its two geom ids."""
+    w0 = geom_wheel[g0]
+    if w0 >= 0:
+        return w0, True
+    return geom_wheel[g1], False
+
+
+@_jit
+def resistance_contacts(ncon, con_geom, con_adr, efc_force, geom_wheel, geom_crr):
+    """(one-hot wheel matrix (6, k), normal forces (k,), normal forces times the other geom's ``c_rr``
+    (k,)) of the ``k`` active wheel-ground contacts, in contact order."""
+    k = 0
+    for c in range(ncon):
+        w, _ = wheel_of_contact(geom_wheel, con_geom[c, 0], con_geom[c, 1])
+        if w >= 0 and con_adr[c] >= 0:
+            k += 1
+    onehot = np.zeros((6, k))
+    fn = np.empty(k)
+    fc = np.empty(k)
+    j = 0
+    for c in range(ncon):
+        g0, g1 = con_geom[c, 0], con_geom[c, 1]
+        w, first = wheel_of_contact(geom_wheel, g0, g1)
+        if w < 0 or con_adr[c] < 0:
+            continue
+        onehot[w, j] = 1.0
+        f = efc_force[con_adr[c]]
+        fn[j] = f
+        fc[j] = f * geom_crr[g1 if first else g0]
+        j += 1
+    return onehot, fn, fc
+
+
+@_jit
+def resistance_moments(crr, sensordata, touch, qvel, v_drive, w0, xmat, wheel_body, R_w, xfrc):
+    """Write ``-c_rr R_w N spin`` about each wheel's axle into ``xfrc`` (``mjData.xfrc_applied``)."""
+    for i in range(6):
+        s = qvel[v_drive[i]] / w0
+        s = min(max(s, -1.0), 1.0)
+        m = -(((R_w * crr[i]) * sensordata[touch[i]]) * s)
+        b = wheel_body[i]
+        xfrc[b, 3] = m * xmat[b, 1]
+        xfrc[b, 4] = m * xmat[b, 4]
+        xfrc[b, 5] = m * xmat[b, 7]
+
+
+@_jit
+def crr_weighted(w, num, crr):
+    """``crr`` (6,): ``num / w`` where a wheel has contact normal force (``w > 0``), else 0."""
+    for i in range(6):
+        crr[i] = num[i] / w[i] if w[i] > 0 else 0.0
+
+
+@_jit
+def read_row(
+    row, lay, t, qpos, qvel, qfrc_actuator, idx, free, cvel, xpos, subtree_com, xmat, cfrc_int,
+    ncon, con_geom, con_adr, con_frame, efc_force, geom_wheel, chassis_geom, wheel_body, chassis_body, R_w,
+):  # fmt: skip
+    """Fill the raw row (``raw.RAW``; ``lay``: the start column of each of its fields in order) from
+    MuJoCo's state, as ``plant.read_row_numpy``; ``idx``: the joint addresses (``Plant._idx``).
+    ``mj_rnePostConstraint`` must have run (``cfrc_int``)."""
+    # state
+    row[lay[0]] = t
+    for j in range(7):
+        row[lay[1] + j] = qpos[j]
+    for j in range(6):
+        row[lay[2] + j] = qvel[j]
+    row[lay[3]] = qpos[idx[0]]
+    row[lay[4]] = qpos[idx[1]]
+    row[lay[5]] = qvel[idx[2]]
+    for j in range(2):
+        row[lay[6] + j] = qpos[idx[3 + j]]
+        row[lay[7] + j] = qvel[idx[5 + j]]
+    for j in range(6):
+        row[lay[8] + j] = 0.0
+    ns = idx[7]
+    for j in range(ns):
+        row[lay[8] + idx[8 + j]] = qpos[idx[8 + ns + j]]
+    o = 8 + 2 * ns
+    for i in range(6):
+        row[lay[9] + i] = qpos[idx[o + i]]
+        v = idx[o + 6 + i]
+        row[lay[10] + i] = qvel[v]
+        row[lay[11] + i] = 0.0 if free[i] else qfrc_actuator[v]
+    # wheel centre velocities (com-based, MuJoCo axes), spin about the axle, hub loads
+    vc = np.empty((6, 3))
+    axle = np.empty((6, 3))
+    for i in range(6):
+        b = wheel_body[i]
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        rx = xpos[b, 0] - subtree_com[chassis_body, 0]
+        ry = xpos[b, 1] - subtree_com[chassis_body, 1]
+        rz = xpos[b, 2] - subtree_com[chassis_body, 2]
+        vc[i, 0] = cvel[b, 3] + (wy * rz - wz * ry)
+        vc[i, 1] = cvel[b, 4] + (wz * rx - wx * rz)
+        vc[i, 2] = cvel[b, 5] + (wx * ry - wy * rx)
+        ax, ay, az = xmat[b, 1], xmat[b, 4], xmat[b, 7]
+        axle[i, 0], axle[i, 1], axle[i, 2] = ax, ay, az
+        row[lay[16] + i] = ((wx * ax + wy * ay) + wz * az) * R_w
+        h0, h1, h2 = cfrc_int[b, 3], cfrc_int[b, 4], cfrc_int[b, 5]
+        row[lay[15] + i] = np.sqrt((h0 * h0 + h1 * h1) + h2 * h2)
+    # contacts: per wheel, the total force and its normal part (world axes) and the normal force
+    chassis = False
+    per = np.zeros((6, 7))
+    k = 0
+    for c in range(ncon):
+        g0, g1 = con_geom[c, 0], con_geom[c, 1]
+        if g0 == chassis_geom or g1 == chassis_geom:
+            chassis = True
+        w, first = wheel_of_contact(geom_wheel, g0, g1)
+        a = con_adr[c]
+        if w < 0 or a < 0:
+            continue
+        k += 1
+        sign = -1.0 if first else 1.0
+        f0, f1, f2 = efc_force[a], efc_force[a + 1], efc_force[a + 2]
+        s0, s1, s2 = f0 * sign, f1 * sign, f2 * sign
+        for j in range(3):
+            per[w, j] += ((0.0 + s0 * con_frame[c, j]) + s1 * con_frame[c, 3 + j]) + s2 * con_frame[c, 6 + j]
+            per[w, 3 + j] += s0 * con_frame[c, j]
+        per[w, 6] += f0
+    row[lay[18]] = 1.0 if chassis else 0.0
+    for i in range(6):
+        if k == 0:
+            row[lay[12] + i] = 0.0
+            row[lay[13] + i] = 0.0
+            row[lay[14] + i] = 0.0
+            row[lay[17] + i] = np.nan
+            continue
+        t0, t1, t2 = per[i, 0], per[i, 1], per[i, 2]
+        n0, n1, n2 = per[i, 3], per[i, 4], per[i, 5]
+        g0, g1, g2 = t0 - n0, t1 - n1, t2 - n2
+        row[lay[12] + i] = per[i, 6]
+        row[lay[13] + i] = np.sqrt((g0 * g0 + g1 * g1) + g2 * g2)
+        row[lay[14] + i] = np.sqrt((t0 * t0 + t1 * t1) + t2 * t2)
+        # slip truth: the wheel centre's speed along the contact tangent (axle x normal)
+        ax, ay, az = axle[i, 0], axle[i, 1], axle[i, 2]
+        d0, d1, d2 = ay * n2 - az * n1, az * n0 - ax * n2, ax * n1 - ay * n0
+        tn = np.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+        ok = per[i, 6] > 1e-6
+        vt = ((vc[i, 0] * d0 + vc[i, 1] * d1) + vc[i, 2] * d2) / (tn if ok else 1.0)
+        row[lay[17] + i] = vt if ok and tn > 0 else np.nan
+    return row
