@@ -732,3 +732,51 @@ def test_fast_pose_and_sensors_equal_the_decoded_ones_bit_for_bit():
             if f != "extra":
                 x, y = getattr(a, f), getattr(b, f)
                 assert type(x) is type(y) and np.array_equal(_bits(x), _bits(y)), f
+
+
+def test_crr_weights_equal_blas_or_leave_it_to_blas():
+    # the kernel's c_rr weights are BLAS's bits whenever it gives them: up to two nonzero forces on a
+    # wheel always, three when every order of summing agrees; four, or a non-finite force, go to BLAS
+    from trctl.sim.mujoco import _kernels as K
+
+    rng = np.random.default_rng(2)
+    geom_wheel = np.array([-1, -1, 0, 1, 2, 3, 4, 5], dtype=np.int64)  # geoms 0, 1: ground
+    geom_crr = np.array([0.05, 0.15, 0, 0, 0, 0, 0, 0])
+    seen = {True: 0, False: 0}
+    for trial in range(400):
+        n_on_lf = 1 + trial % 4
+        pairs = [(2, int(rng.integers(2)))] * n_on_lf + [(1, 3), (4, 0), (0, 5), (6, 1), (7, 0)]
+        con_geom = np.array(pairs, dtype=np.int32)
+        adr = np.arange(len(pairs), dtype=np.int32) * 3
+        efc = rng.uniform(1.0, 300.0, 3 * len(pairs)) * 10.0 ** rng.uniform(-3, 3)
+        if trial % 50 == 7:
+            efc[3 * len(pairs) - 3] = np.inf
+        crr = np.full(6, -1.0)
+        ok = K.crr_of_contacts(len(pairs), con_geom, adr, efc, geom_wheel, geom_crr, crr)
+        onehot, fn, fc = K.resistance_contacts(len(pairs), con_geom, adr, efc, geom_wheel, geom_crr)
+        ref = np.full(6, -1.0)
+        with np.errstate(invalid="ignore"):  # 0 x inf: BLAS spreads a non-finite force
+            K.crr_weighted(onehot @ fn, onehot @ fc, ref)
+        if not np.all(np.isfinite(efc)) or n_on_lf == 4:
+            assert not ok
+        elif n_on_lf <= 2:
+            assert ok
+        if ok:
+            assert np.array_equal(_bits(crr), _bits(ref))
+        else:
+            assert np.all(crr == -1.0)
+        if n_on_lf == 3 and np.all(np.isfinite(efc)):
+            seen[bool(ok)] += 1
+    assert seen[True] > 0 and seen[False] > 0  # both ways of a three-contact wheel were exercised
+
+
+def test_read_takes_the_reference_row_when_a_contact_force_is_not_finite():
+    p = Plant(G)
+    p.place()
+    p.settle(0.5)
+    a = p.data.contact.efc_address[: p.data.ncon]
+    p.data.efc_force[a[a >= 0][0] + 1] = np.inf  # a diverged solve: 0 x inf reaches every wheel
+    with np.errstate(invalid="ignore"):
+        r, ref = p.read(np.empty(RAW.width)), p.read_reference(np.empty(RAW.width))
+    assert np.isnan(r[RAW.resultant]).sum() >= 5
+    assert np.array_equal(np.isnan(r), np.isnan(ref)) and np.array_equal(r[~np.isnan(r)], ref[~np.isnan(ref)])

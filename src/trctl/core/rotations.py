@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["rotation_zyx", "euler_zyx", "quat_to_matrix", "rotate_y", "world_rates"]
+__all__ = ["rotation_zyx", "euler_zyx", "yaw_zyx", "quat_to_matrix", "rotate_y", "world_rates"]
 
 
 def rotation_zyx(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
@@ -48,8 +48,15 @@ def euler_zyx(R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     pitch = -np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))
     roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
-    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
-    return roll, pitch, yaw
+    return roll, pitch, yaw_zyx(R)
+
+
+def yaw_zyx(R: np.ndarray) -> np.ndarray:
+    """The yaw of ``euler_zyx(R)`` alone.
+
+    Parameters: ``R`` — rotation matrices ``(..., 3, 3)``, ``wd R_bd`` (conventions §10).
+    """
+    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:

@@ -78,13 +78,114 @@ def crr_weighted(w, num, crr):
 
 
 @_jit
+def _same_any_order(t, n):
+    """The sum of ``t[:n]`` (n <= 3) if every order of adding them gives the same bits, else NaN."""
+    if n == 0:
+        return 0.0
+    if n == 1:
+        return 0.0 + t[0]
+    if n == 2:
+        return t[0] + t[1]
+    s = (t[0] + t[1]) + t[2]
+    if s == t[0] + (t[1] + t[2]) and s == (t[0] + t[2]) + t[1]:
+        return s
+    return np.nan
+
+
+@_jit
+def crr_of_contacts(ncon, con_geom, con_adr, efc_force, geom_wheel, geom_crr, crr):
+    """``crr`` (6,) weighted by each wheel's contact normal forces, as ``crr_weighted`` of the numpy
+    products, or False (``crr`` untouched) where that cannot be had without BLAS. BLAS sums a wheel's
+    terms in an order of its own, and zeros (the other wheels' terms) add nothing: with up to three
+    nonzero finite terms whose every order of summing gives the same bits, that order does not
+    matter; otherwise (four or more, an order-dependent three, or a non-finite force, which BLAS
+    spreads to every wheel as 0 x inf) the caller takes BLAS's sums."""
+    tw = np.empty((6, 3))
+    tn = np.empty((6, 3))
+    nz = np.zeros(6, dtype=np.int64)
+    for c in range(ncon):
+        g0, g1 = con_geom[c, 0], con_geom[c, 1]
+        i, first = wheel_of_contact(geom_wheel, g0, g1)
+        a = con_adr[c]
+        if i < 0 or a < 0:
+            continue
+        f = efc_force[a]
+        if not np.isfinite(f):
+            return False
+        if f == 0.0:
+            continue
+        if nz[i] == 3:
+            return False
+        tw[i, nz[i]] = f
+        tn[i, nz[i]] = f * geom_crr[g1 if first else g0]
+        nz[i] += 1
+    w = np.empty(6)
+    num = np.empty(6)
+    for i in range(6):
+        w[i] = _same_any_order(tw[i], nz[i])
+        num[i] = _same_any_order(tn[i], nz[i])
+        if np.isnan(w[i]) or np.isnan(num[i]):
+            return False
+    crr_weighted(w, num, crr)
+    return True
+
+
+@_jit
+def resistance(
+    ncon, con_geom, con_adr, efc_force, geom_wheel, geom_crr, mixed, crr,
+    sensordata, touch, qvel, v_drive, w0, xmat, wheel_body, R_w, xfrc,
+):  # fmt: skip
+    """``crr_of_contacts`` (``mixed`` surfaces; else ``crr`` as it is) then ``resistance_moments``, in one
+    call; False, with nothing written, where the caller must weight ``crr`` by BLAS first. The
+    arguments that change every step come first (``Plant._rr_fixed`` holds the rest)."""
+    if mixed and not crr_of_contacts(ncon, con_geom, con_adr, efc_force, geom_wheel, geom_crr, crr):
+        return False
+    resistance_moments(crr, sensordata, touch, qvel, v_drive, w0, xmat, wheel_body, R_w, xfrc)
+    return True
+
+
+@_jit
+def pose_row(q, out):
+    """``frames.pose_from_qroot`` of one free-joint row ``q`` (7,) into ``out``: O (trctl world, 3) then
+    ``wd R_bd`` row-major (9): ``quat_to_matrix``'s arithmetic, ``C R C`` as the signs of ``C_MJ``
+    with a zero made +0, as the matrix products make it."""
+    w, x, y, z = q[3], q[4], q[5], q[6]
+    out[0], out[1], out[2] = q[0], -q[1], -q[2]
+    out[3] = 1 - 2 * (y * y + z * z)
+    out[4] = -(2 * (x * y - w * z)) + 0.0
+    out[5] = -(2 * (x * z + w * y)) + 0.0
+    out[6] = -(2 * (x * y + w * z)) + 0.0
+    out[7] = 1 - 2 * (x * x + z * z)
+    out[8] = 2 * (y * z - w * x) + 0.0
+    out[9] = -(2 * (x * z - w * y)) + 0.0
+    out[10] = 2 * (y * z + w * x) + 0.0
+    out[11] = 1 - 2 * (x * x + y * y)
+
+
+@_jit
+def sense_row(qroot, vroot, bias, out):
+    """The decoded pose and rates of one raw row into ``out`` (18): ``pose_row`` (12), the gyro's
+    body rates plus ``bias`` (3), O's velocity in body axes (3; ``R^T v`` summed from zero like
+    ``einsum``)."""
+    pose_row(qroot, out)
+    out[12], out[13], out[14] = vroot[3] + bias[0], -vroot[4] + bias[1], -vroot[5] + bias[2]
+    v0, v1, v2 = vroot[0], -vroot[1], -vroot[2]
+    for i in range(3):
+        out[15 + i] = ((0.0 + out[3 + i] * v0) + out[6 + i] * v1) + out[9 + i] * v2
+
+
+@_jit
 def read_row(
-    row, lay, t, qpos, qvel, qfrc_actuator, idx, free, cvel, xpos, subtree_com, xmat, cfrc_int,
-    ncon, con_geom, con_adr, con_frame, efc_force, geom_wheel, chassis_geom, wheel_body, chassis_body, R_w,
+    row, t, ncon, con_geom, con_adr, con_frame, efc_force,
+    lay, qpos, qvel, qfrc_actuator, idx, free, cvel, xpos, subtree_com, xmat, cfrc_int,
+    geom_wheel, chassis_geom, wheel_body, chassis_body, R_w,
 ):  # fmt: skip
     """Fill the raw row (``raw.RAW``; ``lay``: the start column of each of its fields in order) from
-    MuJoCo's state, as ``plant.read_row_numpy``; ``idx``: the joint addresses (``Plant._idx``).
-    ``mj_rnePostConstraint`` must have run (``cfrc_int``)."""
+    MuJoCo's state, as ``Plant.read_reference``; ``idx``: the joint addresses (``Plant._idx``). The
+    arguments that change every step come first (``Plant._read_fixed`` holds the rest).
+    ``mj_rnePostConstraint`` must have run (``cfrc_int``). False where a wheel contact's force or frame
+    is not finite: the reference's one-hot product then spreads it to every wheel (0 x inf), and the
+    caller takes the reference's row."""
     # state
     row[lay[0]] = t
     for j in range(7):
@@ -140,6 +241,11 @@ def read_row(
         k += 1
         sign = -1.0 if first else 1.0
         f0, f1, f2 = efc_force[a], efc_force[a + 1], efc_force[a + 2]
+        if not (np.isfinite(f0) and np.isfinite(f1) and np.isfinite(f2)):
+            return False
+        for j in range(9):
+            if not np.isfinite(con_frame[c, j]):
+                return False
         s0, s1, s2 = f0 * sign, f1 * sign, f2 * sign
         for j in range(3):
             per[w, j] += ((0.0 + s0 * con_frame[c, j]) + s1 * con_frame[c, 3 + j]) + s2 * con_frame[c, 6 + j]
@@ -166,4 +272,4 @@ def read_row(
         ok = per[i, 6] > 1e-6
         vt = ((vc[i, 0] * d0 + vc[i, 1] * d1) + vc[i, 2] * d2) / (tn if ok else 1.0)
         row[lay[17] + i] = vt if ok and tn > 0 else np.nan
-    return row
+    return True

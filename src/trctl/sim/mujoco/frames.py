@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ...core.rotations import euler_zyx, quat_to_matrix
+from ...core.rotations import quat_to_matrix, yaw_zyx
 
 __all__ = [
     "C_MJ",
@@ -82,20 +82,16 @@ def pose_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def pose_one(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``pose_from_qroot`` of one row, bit for bit: (position (3,), ``wd R_bd`` (1, 3, 3)), without
-    numpy's per-call cost on a one-row stack (the 8 Hz loop's pose and sensors).
+    numpy's per-call cost on a one-row stack (the 8 Hz loop's pose and sensors; ``_kernels.pose_row``,
+    checked against ``pose_from_qroot`` in ``tests/test_physics.py``).
 
-    Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion. ``quat_to_matrix``'s
-    arithmetic on floats; ``C R C`` as the signs of ``C_MJ``, a zero made +0 as the matrix products
-    make it (``tests/test_physics.py`` checks both against ``pose_from_qroot``).
+    Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion.
     """
-    q = np.asarray(qroot, dtype=float).reshape(7)
-    w, x, y, z = q[3:7].tolist()
-    R = np.array([
-        1 - 2 * (y * y + z * z), -(2 * (x * y - w * z)) + 0.0, -(2 * (x * z + w * y)) + 0.0,
-        -(2 * (x * y + w * z)) + 0.0, 1 - 2 * (x * x + z * z), 2 * (y * z - w * x) + 0.0,
-        -(2 * (x * z - w * y)) + 0.0, 2 * (y * z + w * x) + 0.0, 1 - 2 * (x * x + y * y),
-    ]).reshape(1, 3, 3)  # fmt: skip
-    return q[0:3] * _FLIP, R
+    from ._kernels import pose_row
+
+    out = np.empty(12)
+    pose_row(np.asarray(qroot, dtype=float).reshape(7), out)
+    return out[0:3], out[3:12].reshape(1, 3, 3)
 
 
 def heading_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, float]:
@@ -104,4 +100,4 @@ def heading_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, float]:
     Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion.
     """
     pos, R = pose_one(qroot)
-    return pos, float(euler_zyx(R)[2][0])
+    return pos, float(yaw_zyx(R)[0])

@@ -28,7 +28,7 @@ from ...core.geometry import RoverGeometry
 from ...core.rotations import euler_zyx, rotation_zyx
 from . import _kernels as K
 from .config import PlantConfig
-from .frames import _FLIP, from_mujoco, pose_one, quat_of_yaw, to_mujoco
+from .frames import from_mujoco, quat_of_yaw, to_mujoco
 from .ground import SurfacePatch, TerrainLike, ground_geom_names
 from .model import STEERED, WHEEL_KEYS, build_spec, compile_model
 from .raw import RAW, Sensors, decode_raw
@@ -141,8 +141,18 @@ class Plant:
         )
         self._geom_wheel = self.geom_wheel.astype(np.int64)
         self._crr = np.full(6, self._crr_uniform if self._crr_uniform is not None else 0.0)
-        self._w = np.zeros(6)
-        self._num = np.zeros(6)
+        # the kernels' arguments that stay put: MjData's fixed-size buffers do not move for its life
+        d = self.data
+        self._rr_fixed = (
+            self._geom_wheel, self._geom_crr, self._crr_uniform is None, self._crr, d.sensordata,
+            self._touch, d.qvel, self._v_drive, self._rr_w0, d.xmat, self._wheel_body, self.geom.R_w,
+            d.xfrc_applied,
+        )  # fmt: skip
+        self._read_fixed = (
+            self._lay, d.qpos, d.qvel, d.qfrc_actuator, self._idx, self._free, d.cvel, d.xpos,
+            d.subtree_com, d.xmat, d.cfrc_int, self._geom_wheel, self._chassis_geom, self._wheel_body,
+            self._chassis, self.geom.R_w,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ placement
     def ground_height(self, x: float, y: float) -> float:
@@ -274,17 +284,16 @@ class Plant:
         """Rolling resistance moments ``-c_rr R_w N_i`` about each wheel's axle, opposing its spin; ``N_i``
         from the wheel's touch sensor (summed contact normal force, computed by MuJoCo in the step)
         and ``c_rr`` of the surface under it (``_update_resistance_reference``, in numba)."""
+        if self._crr_uniform is not None:  # one surface kind: c_rr as it is
+            K.resistance_moments(*self._rr_fixed[3:])
+            return
         d = self.data
-        if self._crr_uniform is None:  # mixed surfaces: the c_rr of the geom each wheel touches
-            con = d.contact
-            onehot, fn, fc = K.resistance_contacts(
-                d.ncon, con.geom, con.efc_address, d.efc_force, self._geom_wheel, self._geom_crr
-            )
-            K.crr_weighted(onehot @ fn, onehot @ fc, self._crr)  # numpy's products: BLAS's summing order
-        K.resistance_moments(
-            self._crr, d.sensordata, self._touch, d.qvel, self._v_drive, self._rr_w0, d.xmat,
-            self._wheel_body, self.geom.R_w, d.xfrc_applied,
-        )  # fmt: skip
+        con = d.contact
+        ground = (d.ncon, con.geom, con.efc_address, d.efc_force)
+        if not K.resistance(*ground, *self._rr_fixed):  # BLAS's sums of the c_rr weights
+            onehot, fn, fc = K.resistance_contacts(*ground, *self._rr_fixed[:2])
+            K.crr_weighted(onehot @ fn, onehot @ fc, self._crr)
+            K.resistance_moments(*self._rr_fixed[3:])
 
     def _update_resistance_reference(self) -> None:
         """``_update_resistance`` in numpy (the readable reference of the kernels)."""
@@ -376,11 +385,10 @@ class Plant:
         # includes the wheel's weight and inertia, unlike the contact resultant)
         self._mj.mj_rnePostConstraint(m, d)
         con = d.contact
-        return K.read_row(
-            r, self._lay, d.time, d.qpos, d.qvel, d.qfrc_actuator, self._idx, self._free, d.cvel, d.xpos,
-            d.subtree_com, d.xmat, d.cfrc_int, d.ncon, con.geom, con.efc_address, con.frame, d.efc_force,
-            self._geom_wheel, self._chassis_geom, self._wheel_body, self._chassis, self.geom.R_w,
-        )  # fmt: skip
+        if not K.read_row(r, d.time, d.ncon, con.geom, con.efc_address, con.frame, d.efc_force,
+                          *self._read_fixed):  # fmt: skip
+            self.read_reference(r)
+        return r
 
     def read_reference(self, row: np.ndarray | None = None) -> np.ndarray:
         """``read`` in numpy: the readable reference of ``_kernels.read_row``."""
@@ -417,17 +425,13 @@ class Plant:
         raw = self.read(self._raw) if raw is None else raw
         if self.geom.reversed:  # the user's frame (``raw.to_user_frame``) on decode's path
             return self.sensors_reference(raw)
-        cfg, L = self.cfg, RAW
-        pos, R = pose_one(raw[L.qroot])
-        roll, pitch, yaw = euler_zyx(R)
-        vr = raw[L.vroot]
-        omega = vr[3:6] * _FLIP + self._bias
-        beta = float(raw[L.beta])
-        rho = raw[L.rho].copy()
-        psi = raw[L.psi].copy()
+        L = RAW
+        v = np.empty(18)
+        K.sense_row(raw[L.qroot], raw[L.vroot], self._bias, v)
+        roll, pitch, yaw = euler_zyx(v[3:12].reshape(1, 3, 3))
         return self._sensors(
-            raw, omega, float(roll[0]), float(pitch[0]), float(yaw[0]), beta, rho, psi, pos,
-            np.einsum("nji,nj->ni", R, (vr[0:3] * _FLIP)[None, :])[0], cfg.current(raw[L.torque]),
+            raw, v[12:15], float(roll[0]), float(pitch[0]), float(yaw[0]), float(raw[L.beta]),
+            raw[L.rho].copy(), raw[L.psi].copy(), v[0:3], v[15:18], self.cfg.current(raw[L.torque]),
         )  # fmt: skip
 
     def sensors_reference(self, raw: np.ndarray) -> Sensors:
