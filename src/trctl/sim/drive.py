@@ -438,20 +438,21 @@ def sensor_columns(samples: Sequence[ControllerSample]) -> dict[str, np.ndarray]
     suspension, steering, currents and the step (``step_id`` -1, length and delta heading 0 while not
     driving), one row per control cycle, user frame."""
     n = len(samples)
-    f = np.full((n, 25), np.nan)
-    sid = np.full(n, -1, dtype=np.int64)
-    for i, x in enumerate(samples):
-        f[i, 0:3] = x.omega
-        f[i, 3:6] = (x.roll, x.pitch, x.yaw)
-        f[i, 6] = x.beta
-        f[i, 7:9] = x.rho
-        f[i, 9] = x.beta_dot
-        f[i, 10:12] = x.rho_dot
-        f[i, 12:18] = x.steer
-        f[i, 18:24] = x.current
-        f[i, 24] = x.time
-        if x.step is not None:
-            sid[i] = x.step.step_id
+
+    def stack(values: list, k: int) -> np.ndarray:  # (n, k): a sequence of the wrong length raises
+        return np.array(values, dtype=float).reshape(n, k) if n else np.zeros((0, k))
+
+    f = np.empty((n, 25))
+    f[:, 0:3] = stack([x.omega for x in samples], 3)
+    f[:, 3:6] = stack([(x.roll, x.pitch, x.yaw) for x in samples], 3)
+    f[:, 6:7] = stack([x.beta for x in samples], 1)
+    f[:, 7:9] = stack([x.rho for x in samples], 2)
+    f[:, 9:10] = stack([x.beta_dot for x in samples], 1)
+    f[:, 10:12] = stack([x.rho_dot for x in samples], 2)
+    f[:, 12:18] = stack([x.steer for x in samples], 6)
+    f[:, 18:24] = stack([x.current for x in samples], 6)
+    f[:, 24:25] = stack([x.time for x in samples], 1)
+    sid = np.array([x.step.step_id if x.step is not None else -1 for x in samples], dtype=np.int64)
     L = np.array([x.step.length if x.step is not None else 0.0 for x in samples])
     dh = np.array([x.step.delta_heading if x.step is not None else 0.0 for x in samples])
     cols: dict[str, np.ndarray] = {"time": f[:, 24].copy()}
