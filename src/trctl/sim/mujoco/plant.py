@@ -45,6 +45,14 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as the slice it equals when it is a contiguous increasing run, else ``idx`` itself."""
+    idx = np.asarray(idx, dtype=np.int64)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
 class Plant:
     """The simulated rover. ``command(theta_dot, psi)`` sets the servo targets; ``step(n)`` advances
     ``n`` physics steps; ``sensors()`` reads a sample. ``place(x, y, yaw)`` drops the rover on the
@@ -141,6 +149,10 @@ class Plant:
         )
         self._geom_wheel = self.geom_wheel.astype(np.int64)
         self._crr = np.full(6, self._crr_uniform if self._crr_uniform is not None else 0.0)
+        # the actuator and activation index sets as slices where they are contiguous (cheaper to index)
+        self._c_drive, self._c_int, self._c_steer, self._c_act = (
+            _as_slice(a) for a in (self._a_drive, self._a_int, self._a_steer, self._act_int)
+        )
         # the kernels' arguments that stay put: MjData's fixed-size buffers do not move for its life
         d = self.data
         self._rr_fixed = (
@@ -216,24 +228,27 @@ class Plant:
         The servos' integrated targets are kept within the lag at which the integral part alone reaches
         the torque limit (anti-windup, applied once per command rather than every physics step)."""
         td = np.asarray(theta_dot, dtype=float).reshape(6)
-        ok = np.isfinite(td)
-        self._cmd_rate = np.where(ok, td, self._cmd_rate)  # the user's frame
-        rate = self._cmd_rate.copy()
-        for i in self._disabled:  # locked: held at rate 0; free: no torque whatever the target
-            rate[i] = 0.0
+        self._cmd_rate = np.where(np.isfinite(td), td, self._cmd_rate)  # the user's frame, a new array
+        rate = self._cmd_rate
+        if self._disabled:  # locked: held at rate 0; free: no torque whatever the target
+            rate = rate.copy()
+            for i in self._disabled:
+                rate[i] = 0.0
         rate = frames.wheels_in(self.geom, rate, odd=True)
         d = self.data
-        d.ctrl[self._a_drive] = rate
-        d.ctrl[self._a_int] = rate
+        ctrl = d.ctrl
+        ctrl[self._c_drive] = rate
+        ctrl[self._c_int] = rate
         if self._lag_max > 0:
             q = d.qpos[self._q_drive]
-            d.act[self._act_int] = np.clip(d.act[self._act_int], q - self._lag_max, q + self._lag_max)
+            act = d.act
+            act[self._c_act] = act[self._c_act].clip(q - self._lag_max, q + self._lag_max)
         if psi is not None:
             ps = frames.wheels_in(self.geom, np.asarray(psi, dtype=float).reshape(6), odd=False)
-            ps = ps[self._steer_wheels]
+            ps = ps[self._ang_wheels]
             lim = self.geom.steer_limit
-            cur = self.data.ctrl[self._a_steer]
-            self.data.ctrl[self._a_steer] = np.where(np.isfinite(ps), np.clip(ps, -lim, lim), cur)
+            cur = ctrl[self._c_steer]
+            ctrl[self._c_steer] = np.where(np.isfinite(ps), ps.clip(-lim, lim), cur)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, refreshing the rolling-resistance moments every
