@@ -1,15 +1,18 @@
-"""Compiled per-sample work of the physics plant: the raw row (``Plant.read``) and the rolling-resistance
-moments (``Plant._update_resistance``) in numba, straight from MuJoCo's arrays.
+"""Compiled per-sample work of the physics plant, straight from MuJoCo's arrays: the raw row
+(``Plant.read``), the rolling-resistance moments (``Plant._update_resistance``) and the pose and rates
+of one row (``Plant.sensors``, ``frames.pose_one``).
 
 numpy's per-call cost on six wheels and a dozen contacts is several times the arithmetic, and the loop
-does this work 64 times per simulated second. The numpy functions of ``plant`` (``read_row_numpy``,
-``resistance_numpy``) are the readable reference; ``tests/test_physics.py`` proves the kernels give the
-same bits on drive states, so the trajectory does not change. Each operation is the reference's, in its
-order (no fused multiply-add: numba only contracts under ``fastmath``): the cross products, the
-contact-frame products summed from zero like ``einsum``, the per-wheel sums in contact order like
-the reference's one-hot matrix product. The rolling-resistance weights (``c_rr`` of the surfaces a
-wheel touches, weighted by its contact normal forces) stay a numpy matrix-vector product: BLAS sums
-those in its own lane order, and the moments feed the physics.
+does this work about 50 times per simulated second. The numpy code (``Plant.read_reference``,
+``Plant._update_resistance_reference``, ``Plant.sensors_reference``, ``frames.pose_from_qroot``) is the
+readable reference; ``tests/test_physics.py`` proves the kernels give its bits on drive states, so the
+trajectory does not change. Each operation is the reference's, in its order (no fused multiply-add:
+numba only contracts under ``fastmath``): the cross products, the contact-frame products summed from
+zero like ``einsum``, the per-wheel sums in contact order like the reference's one-hot matrix product.
+The rolling-resistance weights (``c_rr`` of the surfaces a wheel touches, weighted by its contact
+normal forces) feed the physics, and BLAS sums a matrix-vector product in its own lane order: the
+kernel gives them only where that order cannot matter (``crr_of_contacts``) and otherwise leaves
+them to numpy's product.
 """
 
 from __future__ import annotations
