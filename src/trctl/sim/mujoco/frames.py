@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ...core.rotations import euler_zyx, quat_to_matrix
+from ...core.rotations import quat_to_matrix, yaw_zyx
 
 __all__ = [
     "C_MJ",
@@ -23,6 +23,7 @@ __all__ = [
     "yaw_to_mujoco",
     "quat_of_yaw",
     "pose_from_qroot",
+    "pose_one",
     "heading_from_qroot",
 ]
 
@@ -79,10 +80,24 @@ def pose_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return from_mujoco(q[:, 0:3]), rotation_from_mujoco(quat_to_matrix(q[:, 3:7]))
 
 
+def pose_one(qroot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``pose_from_qroot`` of one row, bit for bit: (position (3,), ``wd R_bd`` (1, 3, 3)), without
+    numpy's per-call cost on a one-row stack (the 8 Hz loop's pose and sensors; ``_kernels.pose_row``,
+    checked against ``pose_from_qroot`` in ``tests/test_physics.py``).
+
+    Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion.
+    """
+    from ._kernels import pose_row
+
+    out = np.empty(12)
+    pose_row(np.asarray(qroot, dtype=float).reshape(7), out)
+    return out[0:3], out[3:12].reshape(1, 3, 3)
+
+
 def heading_from_qroot(qroot: np.ndarray) -> tuple[np.ndarray, float]:
     """(position (3,) of O in trctl world axes, trctl yaw (rad)) of one free-joint coordinate row.
 
     Parameters: ``qroot`` — ``(7,)`` MuJoCo free-joint position and quaternion.
     """
-    pos, R = pose_from_qroot(qroot)
-    return pos[0], float(euler_zyx(R)[2][0])
+    pos, R = pose_one(qroot)
+    return pos, float(yaw_zyx(R)[0])

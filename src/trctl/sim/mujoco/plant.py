@@ -25,7 +25,8 @@ import numpy as np
 
 from ...core import frames
 from ...core.geometry import RoverGeometry
-from ...core.rotations import rotation_zyx
+from ...core.rotations import euler_zyx, rotation_zyx
+from . import _kernels as K
 from .config import PlantConfig
 from .frames import from_mujoco, quat_of_yaw, to_mujoco
 from .ground import SurfacePatch, TerrainLike, ground_geom_names
@@ -42,6 +43,14 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     return out
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as the slice it equals when it is a contiguous increasing run, else ``idx`` itself."""
+    idx = np.asarray(idx, dtype=np.int64)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
 
 
 class Plant:
@@ -129,6 +138,33 @@ class Plant:
         self._ang_wheels = np.array(self._steer_wheels, dtype=int)
         self._raw = np.zeros(RAW.width)
         self._ar3 = np.arange(3)
+        # the kernels' view of the above (``_kernels.read_row``): joint addresses, row layout, c_rr
+        self._idx = np.array(
+            [*self._q_rk, self._v_rk[0], *self._q_bg, *self._v_bg, len(self._steer_wheels),
+             *self._steer_wheels, *self._q_steer, *self._q_drive, *self._v_drive], dtype=np.int64,
+        )  # fmt: skip
+        self._lay = np.array(
+            [f.start if isinstance(f, slice) else f for f in (getattr(RAW, n) for n in RAW._fields[:-1])],
+            dtype=np.int64,
+        )
+        self._geom_wheel = self.geom_wheel.astype(np.int64)
+        self._crr = np.full(6, self._crr_uniform if self._crr_uniform is not None else 0.0)
+        # the actuator and activation index sets as slices where they are contiguous (cheaper to index)
+        self._c_drive, self._c_int, self._c_steer, self._c_act = (
+            _as_slice(a) for a in (self._a_drive, self._a_int, self._a_steer, self._act_int)
+        )
+        # the kernels' arguments that stay put: MjData's fixed-size buffers do not move for its life
+        d = self.data
+        self._rr_fixed = (
+            self._geom_wheel, self._geom_crr, self._crr_uniform is None, self._crr, d.sensordata,
+            self._touch, d.qvel, self._v_drive, self._rr_w0, d.xmat, self._wheel_body, self.geom.R_w,
+            d.xfrc_applied,
+        )  # fmt: skip
+        self._read_fixed = (
+            self._lay, d.qpos, d.qvel, d.qfrc_actuator, self._idx, self._free, d.cvel, d.xpos,
+            d.subtree_com, d.xmat, d.cfrc_int, self._geom_wheel, self._chassis_geom, self._wheel_body,
+            self._chassis, self.geom.R_w,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ placement
     def ground_height(self, x: float, y: float) -> float:
@@ -192,24 +228,27 @@ class Plant:
         The servos' integrated targets are kept within the lag at which the integral part alone reaches
         the torque limit (anti-windup, applied once per command rather than every physics step)."""
         td = np.asarray(theta_dot, dtype=float).reshape(6)
-        ok = np.isfinite(td)
-        self._cmd_rate = np.where(ok, td, self._cmd_rate)  # the user's frame
-        rate = self._cmd_rate.copy()
-        for i in self._disabled:  # locked: held at rate 0; free: no torque whatever the target
-            rate[i] = 0.0
+        self._cmd_rate = np.where(np.isfinite(td), td, self._cmd_rate)  # the user's frame, a new array
+        rate = self._cmd_rate
+        if self._disabled:  # locked: held at rate 0; free: no torque whatever the target
+            rate = rate.copy()
+            for i in self._disabled:
+                rate[i] = 0.0
         rate = frames.wheels_in(self.geom, rate, odd=True)
         d = self.data
-        d.ctrl[self._a_drive] = rate
-        d.ctrl[self._a_int] = rate
+        ctrl = d.ctrl
+        ctrl[self._c_drive] = rate
+        ctrl[self._c_int] = rate
         if self._lag_max > 0:
             q = d.qpos[self._q_drive]
-            d.act[self._act_int] = np.clip(d.act[self._act_int], q - self._lag_max, q + self._lag_max)
+            act = d.act
+            act[self._c_act] = act[self._c_act].clip(q - self._lag_max, q + self._lag_max)
         if psi is not None:
             ps = frames.wheels_in(self.geom, np.asarray(psi, dtype=float).reshape(6), odd=False)
-            ps = ps[self._steer_wheels]
+            ps = ps[self._ang_wheels]
             lim = self.geom.steer_limit
-            cur = self.data.ctrl[self._a_steer]
-            self.data.ctrl[self._a_steer] = np.where(np.isfinite(ps), np.clip(ps, -lim, lim), cur)
+            cur = ctrl[self._c_steer]
+            ctrl[self._c_steer] = np.where(np.isfinite(ps), ps.clip(-lim, lim), cur)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, refreshing the rolling-resistance moments every
@@ -259,10 +298,23 @@ class Plant:
     def _update_resistance(self) -> None:
         """Rolling resistance moments ``-c_rr R_w N_i`` about each wheel's axle, opposing its spin; ``N_i``
         from the wheel's touch sensor (summed contact normal force, computed by MuJoCo in the step)
-        and ``c_rr`` of the surface under it."""
+        and ``c_rr`` of the surface under it (``_update_resistance_reference``, in numba)."""
+        if self._crr_uniform is not None:  # one surface kind: c_rr as it is
+            K.resistance_moments(*self._rr_fixed[3:])
+            return
+        d = self.data
+        con = d.contact
+        ground = (d.ncon, con.geom, con.efc_address, d.efc_force)
+        if not K.resistance(*ground, *self._rr_fixed):  # BLAS's sums of the c_rr weights
+            onehot, fn, fc = K.resistance_contacts(*ground, *self._rr_fixed[:2])
+            K.crr_weighted(onehot @ fn, onehot @ fc, self._crr)
+            K.resistance_moments(*self._rr_fixed[3:])
+
+    def _update_resistance_reference(self) -> None:
+        """``_update_resistance`` in numpy (the readable reference of the kernels)."""
         d = self.data
         N = d.sensordata[self._touch]
-        if self._crr_uniform is None:  # mixed surfaces: the c_rr of the geom each wheel touches
+        if self._crr_uniform is None:
             c, _ = self._wheel_contacts()
             crr: np.ndarray | float = self._crr_of_wheels(c)
         else:
@@ -282,8 +334,7 @@ class Plant:
     def wheel_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(normal, tangential, resultant) ground force on each wheel, N (see ``Sensors``); the hub
         loads follow in ``read``'s row (``RAW.hub``)."""
-        r = self._raw
-        self._read_forces(r)
+        r = self.read(self._raw)
         return r[RAW.normal].copy(), r[RAW.tangential].copy(), r[RAW.resultant].copy()
 
     def _read_forces(self, row: np.ndarray) -> None:
@@ -297,9 +348,7 @@ class Plant:
         v_c = cv[:, 3:6] + _cross(w_abs, d.xpos[b] - d.subtree_com[self._chassis])
         axle = d.xmat[b][:, 1::3]  # column y of each wheel's rotation: its hinge axis
         row[RAW.rim_speed] = (w_abs * axle).sum(axis=1) * self.geom.R_w
-        # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
-        # includes the wheel's weight and inertia, unlike the contact resultant)
-        self._mj.mj_rnePostConstraint(self.model, d)
+        self._mj.mj_rnePostConstraint(self.model, d)  # the hub load cells (``read``)
         hub = d.cfrc_int[b, 3:6]
         row[RAW.hub] = np.sqrt((hub * hub).sum(axis=1))
         if c is None:
@@ -343,7 +392,21 @@ class Plant:
     def read(self, row: np.ndarray | None = None) -> np.ndarray:
         """The raw sample (``RAW.width``,): MuJoCo-axis quantities copied straight from ``mjData`` and
         the per-wheel contact forces, written into ``row`` (a preallocated buffer row) or a new array.
-        ``decode`` turns stacked rows into trctl frames in one vectorised pass. Ground truth: no noise."""
+        ``decode`` turns stacked rows into trctl frames in one vectorised pass. Ground truth: no noise.
+        (``read_reference`` in numba.)"""
+        r = np.empty(RAW.width) if row is None else row
+        m, d = self.model, self.data
+        # the hub load cell: the force the wheel's hub transmits (wheel-parent interaction force, which
+        # includes the wheel's weight and inertia, unlike the contact resultant)
+        self._mj.mj_rnePostConstraint(m, d)
+        con = d.contact
+        if not K.read_row(r, d.time, d.ncon, con.geom, con.efc_address, con.frame, d.efc_force,
+                          *self._read_fixed):  # fmt: skip
+            self.read_reference(r)
+        return r
+
+    def read_reference(self, row: np.ndarray | None = None) -> np.ndarray:
+        """``read`` in numpy: the readable reference of ``_kernels.read_row``."""
         r = np.empty(RAW.width) if row is None else row
         d = self.data
         q, v = d.qpos, d.qvel
@@ -372,14 +435,39 @@ class Plant:
 
     def sensors(self, raw: np.ndarray | None = None) -> Sensors:
         """Read one sample (noise from the plant's seeded generator); ``raw``: a row ``read`` has just
-        taken of the current state, to skip reading it again."""
-        cfg = self.cfg
+        taken of the current state, to skip reading it again. The values of ``decode`` on the one row
+        (``sensors_reference``), computed without its per-call cost on a one-row stack."""
         raw = self.read(self._raw) if raw is None else raw
-        d = decode_raw(raw[None, :], cfg, self.geom)
-        omega = d["omega"][0] + self._bias
-        beta = float(d["beta"][0])
-        rho = d["rho"][0]
-        psi = d["psi"][0]
+        if self.geom.reversed:  # the user's frame (``raw.to_user_frame``) on decode's path
+            return self.sensors_reference(raw)
+        L = RAW
+        v = np.empty(18)
+        K.sense_row(raw[L.qroot], raw[L.vroot], self._bias, v)
+        roll, pitch, yaw = euler_zyx(v[3:12].reshape(1, 3, 3))
+        return self._sensors(
+            raw, v[12:15], float(roll[0]), float(pitch[0]), float(yaw[0]), float(raw[L.beta]),
+            raw[L.rho].copy(), raw[L.psi].copy(), v[0:3], v[15:18], self.cfg.current(raw[L.torque]),
+        )  # fmt: skip
+
+    def sensors_reference(self, raw: np.ndarray) -> Sensors:
+        """``sensors`` through ``decode`` (any rover, a reversed one in its user frame)."""
+        d = decode_raw(raw[None, :], self.cfg, self.geom)
+        return self._sensors(
+            raw, d["omega"][0] + self._bias, float(d["roll"][0]), float(d["pitch"][0]),
+            float(d["yaw"][0]), float(d["beta"][0]), d["rho"][0], d["psi"][0], d["position"][0],
+            d["velocity"][0], d["current"][0], d,
+        )  # fmt: skip
+
+    def _sensors(
+        self, raw, omega, roll, pitch, yaw, beta, rho, psi, position, velocity, current, d=None
+    ) -> Sensors:
+        """The ``Sensors`` of one raw row (``d``: its decoded values, else the row's own columns),
+        the noise drawn in a fixed order."""
+        cfg, L = self.cfg, RAW
+
+        def col(key: str, sl: slice) -> np.ndarray:
+            return raw[sl].copy() if d is None else d[key][0]
+
         if cfg.angle_noise > 0:
             beta += float(self.rng.normal(0.0, cfg.angle_noise))
             rho = rho + self.rng.normal(0.0, cfg.angle_noise, 2)
@@ -387,13 +475,14 @@ class Plant:
         if cfg.gyro_noise > 0:
             omega = omega + self.rng.normal(0.0, cfg.gyro_noise, 3)
         return Sensors(
-            t=float(raw[RAW.t]), omega=omega, roll=float(d["roll"][0]), pitch=float(d["pitch"][0]),
-            yaw=float(d["yaw"][0]), beta=beta, beta_dot=float(d["beta_dot"][0]), rho=rho,
-            rho_dot=d["rho_dot"][0], rocker_right=float(raw[RAW.rocker_right]), psi=psi,
-            wheel_angle=d["wheel_angle"][0], wheel_rate=d["wheel_rate"][0], drive_torque=d["torque"][0],
-            drive_current=d["current"][0], normal_force=d["normal"][0], tangential_force=d["tangential"][0],
-            resultant_force=d["resultant"][0], position=d["position"][0], velocity=d["velocity"][0],
-            chassis_contact=bool(raw[RAW.chassis]), hub_force=d["hub"][0],
+            t=float(raw[L.t]), omega=omega, roll=roll, pitch=pitch, yaw=yaw, beta=beta,
+            beta_dot=float(raw[L.beta_dot]) if d is None else float(d["beta_dot"][0]), rho=rho,
+            rho_dot=col("rho_dot", L.rho_dot), rocker_right=float(raw[L.rocker_right]), psi=psi,
+            wheel_angle=col("wheel_angle", L.wheel_angle), wheel_rate=col("wheel_rate", L.wheel_rate),
+            drive_torque=col("torque", L.torque), drive_current=current,
+            normal_force=col("normal", L.normal), tangential_force=col("tangential", L.tangential),
+            resultant_force=col("resultant", L.resultant), position=position, velocity=velocity,
+            chassis_contact=bool(raw[L.chassis]), hub_force=col("hub", L.hub),
         )  # fmt: skip
 
     def wheel_centres(self) -> np.ndarray:
