@@ -193,7 +193,7 @@ class _Loop:
         self.n_samp = n_samp
         self.per_cycle = self.n_ctrl // n_samp
         self.ctrl = Controller(plant.geom, plant_torque_model(o.controller_params(), plant))
-        self.records: list[Mapping[str, Any]] = []
+        self.records = tl.RecordColumns()
         self.inputs: list[ControllerSample] = []
         self.driving: list[bool] = []
         self.buf = _Buffer(4096)
@@ -407,7 +407,7 @@ def _result(L: _Loop, steps: list[dict], o: DriveOptions) -> DriveResult:
     raw = L.buf.raw[: L.buf.n]
     s = p.decode(raw)
     cyc = L.buf.cycle[: L.buf.n]
-    cols = tl.records_to_columns(L.records) if L.records else tl.empty_columns(0)
+    cols = L.records.columns()
     driving_c = np.asarray(L.driving, dtype=bool)
     if raw.shape[0]:
         xy = s["position"][:, :2]
