@@ -171,6 +171,28 @@ def test_record_columns_in_chunks_equal_records_to_columns_of_all(n):
     assert len(acc.columns()["time"]) == n + 1
 
 
+def test_controller_records_convert_as_their_plain_dicts_do():
+    from trctl.control.controller import Controller, ControllerSample, DriveStep
+
+    c = Controller(RoverGeometry.preset("curiosity"))
+    steps = [None] * 5 + [DriveStep.arc(0.3, 0.1, step_id=1)] * 60 + [DriveStep(0.5, 0.0, 2)] * 40
+    rng = np.random.default_rng(0)
+    recs = [
+        c.step(ControllerSample(time=k * 0.125, beta=0.01 * rng.normal(),
+                                rho=tuple(0.02 * rng.normal(size=2)), current=tuple(rng.uniform(0.1, 0.5, 6)),
+                                step=s)).telemetry
+        for k, s in enumerate(steps)
+    ]  # fmt: skip
+    # within one step, the step's constants are one object in every record (converted once)
+    j = recs[0].layout.index["steer_cmd_lf"][0]
+    assert recs[10].values_[j] is recs[59].values_[j] and recs[10]["steer_cmd_lf"] != 0.0
+    for part in (recs, recs[10:60]):
+        fast, plain = tl.records_to_columns(part), tl.records_to_columns([r.to_dict() for r in part])
+        assert list(fast) == list(plain)
+        for k in plain:
+            assert fast[k].dtype == plain[k].dtype and np.array_equal(fast[k], plain[k], equal_nan=True), k
+
+
 def test_record_columns_refuse_a_bad_value_in_a_group_naming_the_field():
     from trctl.control.record import LAYOUT
 

@@ -111,6 +111,7 @@ __all__ = [
 ]
 
 _NAN = math.nan
+_NAN3 = (_NAN,) * 3  # the attitude rates of the frame not recorded
 _NAN6 = (_NAN,) * 6  # RATE mode: no wheel position targets
 _NAN6_ARRAY = np.full(6, _NAN)
 _NAN6_ARRAY.flags.writeable = False  # RATE mode's wheel_pos_cmd, shared by every output
@@ -416,9 +417,9 @@ class Controller:
         cy.time, cy.beta, cy.rho, cy.steer, cy.current = t, beta, rho, steer, current
         cy.roll, cy.pitch, cy.yaw = roll, pitch, yaw
         if self._world:
-            cy.world_rates, cy.rover_rates = world_rates(omega, roll, pitch, yaw), (_NAN, _NAN, _NAN)
+            cy.world_rates, cy.rover_rates = world_rates(omega, roll, pitch, yaw), _NAN3
         else:
-            cy.world_rates, cy.rover_rates = (_NAN, _NAN, _NAN), omega
+            cy.world_rates, cy.rover_rates = _NAN3, omega
         self._omega = omega
         # (roll + pitch + yaw) * 0.0 is NaN exactly when an angle is not finite (or they overflow)
         if not (all(map(_isfinite, current)) and (roll + pitch + yaw) * 0.0 == 0.0):

@@ -423,10 +423,21 @@ class RecordColumns:
 
 
 def _group_columns(seqs: Sequence[Sequence[Any]], k: int) -> list[Any]:
-    """The ``k`` columns of a group slot's per-record sequences ``seqs``: all of length ``k`` and
-    numeric, one flat array made in a single pass (numpy walks a flat list of numbers far faster than
-    nested ones) and cut into columns; anything else (ragged, non-numeric, beyond int64) transposed
-    item by item, so that ``_column`` names the field at fault."""
+    """The ``k`` columns of a group slot's per-record sequences ``seqs``: one sequence object in every
+    record (the controller's per-step constants; a recorded sequence is never changed) converted
+    once; sequences all of length ``k`` and numeric, one flat array made in a single pass (numpy
+    walks a flat list of numbers far faster than nested ones) and cut into columns; anything else
+    (ragged, non-numeric, beyond int64) transposed item by item, so that ``_column`` names the field
+    at fault."""
+    n = len(seqs)
+    ids = list(map(id, seqs))
+    if n and ids.count(ids[0]) == n:  # one sequence in every record (a step's constants): once
+        try:
+            a = np.array(seqs[0])
+        except (ValueError, TypeError, OverflowError):
+            a = None
+        if a is not None and a.shape == (k,) and a.dtype.kind in "biuf":
+            return [np.full(n, v, dtype=a.dtype) for v in a]
     try:
         same = set(map(len, seqs)) <= {k}
     except TypeError:
@@ -436,8 +447,8 @@ def _group_columns(seqs: Sequence[Sequence[Any]], k: int) -> list[Any]:
             a = np.array(list(chain.from_iterable(seqs)))
         except (ValueError, TypeError, OverflowError):
             a = None
-        if a is not None and a.shape == (len(seqs) * k,) and a.dtype.kind in "biuf":
-            a = a.reshape(len(seqs), k)
+        if a is not None and a.shape == (n * k,) and a.dtype.kind in "biuf":
+            a = a.reshape(n, k)
             return [a[:, i] for i in range(k)]
     return list(zip(*seqs, strict=True))
 
