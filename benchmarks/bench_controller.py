@@ -377,10 +377,10 @@ def main() -> None:
             t_cli[ext] = time.perf_counter() - t0
             assert res.exit_code == 0, res.output
     n = r.n_samples
-    print(f"[replay] {n} samples: in memory {n / t_mem:,.0f} samples/s (controller loop alone "
-          f"{n / r.seconds:,.0f}/s); Parquet in -> Parquet out {n / t_file:,.0f} samples/s "
-          f"(target 30,000: {'ok' if n / t_file >= 30000 else 'MISSED'}); {n / t_mem / 8:,.0f}x real "
-          f"time at 8 Hz")  # fmt: skip
+    print(f"[replay] {n} samples: in memory {n / t_mem:,.0f} samples/s (the loop alone: controller and "
+          f"records into columns, {n / r.seconds:,.0f}/s); Parquet in -> Parquet out {n / t_file:,.0f} "
+          f"samples/s (target 30,000: {'ok' if n / t_file >= 30000 else 'MISSED'}); "
+          f"{n / t_mem / 8:,.0f}x real time at 8 Hz")  # fmt: skip
     print(f"[trctl replay] the command in-process, Parquet in -> Parquet out {n / t_cli['.parquet']:,.0f} "
           f"samples/s, -> MCAP out {n / t_cli['.mcap']:,.0f} samples/s (the crash journal, an MCAP "
           f"message per row, included)")  # fmt: skip

@@ -77,8 +77,10 @@ class _RejectedStep:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Telemetry ``columns`` (``trctl.io.telemetry`` schema), the number of samples and the controller's
-    internal-error count (0 unless a bug was caught by the never-raise guard)."""
+    """Telemetry ``columns`` (``trctl.io.telemetry`` schema), the number of samples, the controller's
+    internal-error count (0 unless a bug was caught by the never-raise guard) and ``seconds``, the wall
+    time of the loop over the samples (the controller, and its records turned into columns as they
+    come)."""
 
     columns: dict[str, np.ndarray]
     n_samples: int
