@@ -20,10 +20,9 @@ from ..core.config import one_line
 from .files import OutputError, check_destination, commit_temp, temp_path
 from .mcap_io import CdrLayout, McapStream, journal_path
 from .table import DTYPES, check_columns, check_metadata, format_of
-from .telemetry import TelemetryRecord, records_to_columns
+from .telemetry import RECORD_BLOCK, TelemetryRecord, records_to_columns
 
 _SCALARS = (bool, int, float, np.generic)
-_BLOCK = 256  # controller records held as objects before they become one block of columns
 
 
 class TelemetryWriter:
@@ -133,7 +132,7 @@ class TelemetryWriter:
                 raise KeyError
             if self._fast and type(data) is TelemetryRecord:
                 self._records.append(data)
-                if len(self._records) >= _BLOCK:  # few live records: a block of columns instead
+                if len(self._records) >= RECORD_BLOCK:  # few live records: a block of columns instead
                     self._flush_records()
             elif not layout.names or isinstance(data[layout.names[0]], _SCALARS):
                 if self._fast:  # the block so far holds records: keep the order of the rows

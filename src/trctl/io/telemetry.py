@@ -10,6 +10,10 @@ conventions §2) to them, ``stack_wheels`` / ``split_wheels`` convert between si
 Units are SI except the two cm/s fields of Table 1 (conventions §1): ``f_wheel_rate_cmd_*`` and
 ``f_wheel_rate_ack_*``; ``rate_to_cm_s`` / ``cm_s_to_rate`` convert. Signs follow conventions §4
 (suspension), §6 (command), §8 (wheel rates) and §10 (attitude).
+
+Long runs collect their records with ``RecordColumns``, which turns every ``RECORD_BLOCK`` of them
+into columns as they come (the streaming writer converts the controller's records in blocks of the
+same size).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ __all__ = [
     "TELEM_MODE_ROVER",
     "TELEM_MODE_WORLD",
     "TABLE1_SPEED_RATIO_RANGE",
+    "RECORD_BLOCK",
     "RecordColumns",
     "TelemetryRecord",
     "clip_speed_ratio",
@@ -369,6 +374,10 @@ def _columns_of_records(records: Sequence[TelemetryRecord]) -> dict[str, np.ndar
     return out
 
 
+#: Records held as Python objects before they become one block of columns (``RecordColumns``).
+RECORD_BLOCK = 256
+
+
 class RecordColumns:
     """Telemetry records collected into a column table as they come (``append``), holding at most
     ``chunk`` records as objects: every ``chunk`` records become typed columns (``records_to_columns``,
@@ -382,7 +391,7 @@ class RecordColumns:
     __slots__ = ("_chunk", "_records", "_parts", "_n", "_on_block")
 
     def __init__(
-        self, chunk: int = 256, on_block: Callable[[dict[str, np.ndarray]], None] | None = None
+        self, chunk: int = RECORD_BLOCK, on_block: Callable[[dict[str, np.ndarray]], None] | None = None
     ) -> None:
         if not chunk >= 1:
             raise ValueError(f"chunk: must be >= 1, got {chunk!r}")
