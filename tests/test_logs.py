@@ -624,6 +624,21 @@ def test_telemetry_writer_of_controller_records_beyond_one_block_keeps_every_row
         assert w.rows == 700 and _same(want, logs.read_table(p).columns), ext
 
 
+def test_telemetry_writer_counts_its_sync_interval_from_the_journal_s_birth(tmp_path):
+    import time
+
+    p = tmp_path / "late.parquet"
+    with logs.TelemetryWriter(p, sync_interval=0.5) as w:
+        time.sleep(0.6)  # a long set-up between the writer and the first row (a model build)
+        w.write({"time": 0.0, "x": 1.0})
+        w.write({"time": 0.125, "x": 2.0})
+        assert w.rows == 0  # not synced at once: the journal was born with the first row
+        time.sleep(0.6)
+        w.write({"time": 0.25, "x": 3.0})
+        assert w.rows == 3
+    assert logs.read_table(p).columns["x"].tolist() == [1.0, 2.0, 3.0]
+
+
 def test_telemetry_writer_keeps_a_readable_journal_on_error_and_refuses_to_overwrite_it(tmp_path):
     p = tmp_path / "run.parquet"
     with pytest.raises(RuntimeError), logs.TelemetryWriter(p) as w:

@@ -108,6 +108,7 @@ class TelemetryWriter:
         try:
             self._stream = McapStream(self._f, self._layout, self.metadata, self.topic, rows=None)
             self._stream.sync()
+            self._last_sync = time.monotonic()  # the journal's first sync: the interval counts from it
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o666 & ~umask)
