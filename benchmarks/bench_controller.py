@@ -8,12 +8,15 @@ very states the controller built (read back from its telemetry), of the core cal
 (``SampleSolver.solve``) and of the batch API at N = 1 (building a ``RoverState``, ``contact_angles``
 + ``wheel_rates``). They are timed sample by sample in alternation, so load on a shared machine hits
 them alike; step - solve approximates the shell's own cost (inputs, rate filter, wheelie, timeout,
-telemetry record). Then the per-cycle cost of ``trctl.io.telemetry.speed_ratio`` on a (1, 6) array
-against the controller's scalar twin, and replay throughput in samples/s (in memory, and through a
-Parquet file). Floor (issue 4): <= 100 us per step on the 2-core project machine; target (issue
-15): median <= 25 us with p99 <= 2x the median, the record included (each step builds its telemetry
-record); both are printed as ok / MISSED. The load average is printed: the figures mean little on a
-busy machine.
+telemetry record). Beside them a fixed pure-Python workload of the step's length (``reference_work``)
+shows the machine's own jitter: its p99 is what the machine does to code that never changes. Then the
+hot loop (``step`` back to back, the reference work between), the per-cycle cost of
+``trctl.io.telemetry.speed_ratio`` on a (1, 6) array against the controller's scalar twin, and replay
+throughput in samples/s (in memory, through Parquet files, and the ``trctl replay`` command
+in-process with its crash journal). Floor (issue 4): <= 100 us per step on the 2-core project
+machine; target (issue 15): median <= 25 us with p99 <= 2x the median, the record included (each
+step builds its telemetry record); both are printed as ok / MISSED. The load average is printed: the
+figures mean little on a busy machine.
 
 ``--baseline REV`` also times the controller of git revision REV (``src/trctl/control/`` at REV, or
 ``src/trctl/controller.py`` before the layout move, run on today's core) beside today's, alternating
